@@ -1,0 +1,36 @@
+# The two commands of the README: `make experiment` (the main job) and `make test` (every test).
+# Each does all set-up on a fresh machine: .venv from requirements.txt, colcon build.
+SHELL := /bin/bash
+.SHELLFLAGS := -eo pipefail -c
+VENV := .venv
+STAMP := $(VENV)/.installed
+ENV := source tools/env.sh
+OUT ?= results
+
+.PHONY: all setup build test experiment bench clean
+all: test
+
+$(STAMP): requirements.txt
+	python3 -m venv $(VENV)
+	$(VENV)/bin/pip install --quiet --disable-pip-version-check -r requirements.txt
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+build: $(STAMP)
+	$(ENV) && colcon build --event-handlers console_cohesion- summary+
+
+test: build
+	$(ENV) && colcon test --return-code-on-test-failure --event-handlers console_direct+ \
+	  || { $(ENV); colcon test-result --verbose; exit 1; }
+	$(ENV) && colcon test-result --verbose
+
+experiment: build
+	$(ENV) && pma-experiment --scenario all --controller all \
+	  --plant install/pma_bringup/share/pma_bringup/config/plant_benchmark.yaml --out $(OUT)
+
+bench: build
+	$(ENV) && python3 tools/bench.py
+
+clean:
+	rm -rf build install log

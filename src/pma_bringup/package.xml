@@ -1,0 +1,24 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>pma_bringup</name>
+  <version>0.1.0</version>
+  <description>Launch files, recorder, and the paper's experiments end to end.</description>
+  <maintainer email="maintainers@pma-shoulder.invalid">PMA shoulder maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>pma_description</exec_depend>
+  <exec_depend>pma_planner</exec_depend>
+  <exec_depend>pma_control</exec_depend>
+  <exec_depend>pma_sim</exec_depend>
+  <exec_depend>pma_hw_bridge</exec_depend>
+  <exec_depend>python3-rosbags</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,1 @@
+"""Launch files, recorder, and the paper's experiments end to end."""

@@ -1,0 +1,1 @@
+"""Computed torque and fuzzy torque control with muscle force allocation."""

@@ -1,0 +1,3 @@
+description_publisher:
+  ros__parameters:
+    params_file: ""

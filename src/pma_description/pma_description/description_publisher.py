@@ -1,0 +1,30 @@
+"""Publishes the shoulder's URDF on `robot_description` (std_msgs/String, transient local),
+as robot_state_publisher does."""
+
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from .model import ShoulderModel
+from .ros_common import LATCHED_QOS, ParamSpec, declare_parameters, main_for
+
+PARAMS = [ParamSpec("params_file", "Shoulder parameters YAML; empty: the installed default "
+                    "(share/pma_description/config/shoulder.yaml)", read_only=True)]
+
+
+class DescriptionPublisher(Node):
+    def __init__(self):
+        super().__init__("description_publisher")
+        declare_parameters(self, PARAMS, "pma_description", "description_publisher.yaml")
+        path = self.get_parameter("params_file").value or None
+        self.model = ShoulderModel.load(path)
+        self.pub = self.create_publisher(String, "robot_description", LATCHED_QOS)
+        self.pub.publish(String(data=self.model.urdf))
+        self.get_logger().info(f"published robot_description from {self.model.params.source}")
+
+
+def main(args=None):
+    return main_for(DescriptionPublisher, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,285 @@
+"""The thin ROS shell every node of the workspace shares (this module imports rclpy).
+
+- Parameters: each node lists ParamSpec (name, description, range or choices) in code; the default
+  values live in its package's `config/<file>.yaml` (`<node_name>: ros__parameters:`), read at
+  declaration, so the YAML is the one place defaults are written.
+- Named arrays: every array on a topic carries its element order as names. Joint quantities and
+  muscle quantities travel as sensor_msgs/JointState: `name` holds joint names (scapula_x ...) or
+  muscle names (pma_1 ... pma_10). For muscles, `effort` holds the pressure (Pa; pressure is the
+  effort variable of a pneumatic port) or the tension (N), as the topic's table in the README says.
+- QoS profiles shared by publishers and subscribers of the same topic.
+- `main_for(NodeClass)`: ros2/examples-style main with clean shutdown on SIGINT/SIGTERM.
+"""
+
+import math
+import os
+import signal
+from dataclasses import dataclass
+from typing import Iterable, List, Optional, Sequence, Tuple
+
+import numpy as np
+import yaml
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+# ---------------------------------------------------------------------------------------- QoS
+#: Joint states, IMU, pressures, commands: reliable so lockstep never loses a step.
+STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+#: The same topics for lossy links (issue: best-effort operation).
+BEST_EFFORT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                             reliability=ReliabilityPolicy.BEST_EFFORT,
+                             durability=DurabilityPolicy.VOLATILE)
+#: Latched data: robot_description, reference_trajectory.
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def state_qos(best_effort: bool) -> QoSProfile:
+    return BEST_EFFORT_QOS if best_effort else STATE_QOS
+
+
+# ---------------------------------------------------------------------------------- parameters
+@dataclass(frozen=True)
+class ParamSpec:
+    """A parameter's contract; its default comes from the package's config YAML."""
+
+    name: str
+    description: str
+    range: Optional[Tuple[float, float]] = None    # inclusive; ints get an IntegerRange
+    choices: Optional[Sequence[str]] = None
+    read_only: bool = False
+
+
+def config_path(package: str, filename: str) -> str:
+    """An installed config file (share/<package>/config/<filename>), else the source tree's."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = os.path.join(get_package_share_directory(package), "config", filename)
+        if os.path.isfile(path):
+            return path
+    except Exception:  # package not installed: running from the source tree
+        pass
+    here = os.path.dirname(os.path.abspath(__file__))
+    src = os.path.join(os.path.dirname(os.path.dirname(here)), package, "config", filename)
+    if os.path.isfile(src):
+        return src
+    raise FileNotFoundError(f"config file {filename!r} of package {package!r} not found")
+
+
+def load_defaults(package: str, filename: str, node_name: str) -> dict:
+    path = config_path(package, filename)
+    with open(path, encoding="utf-8") as f:
+        data = yaml.safe_load(f) or {}
+    section = data.get(node_name) or data.get("/**") or {}
+    params = section.get("ros__parameters")
+    if params is None:
+        raise KeyError(f"{path}: no '{node_name}: ros__parameters' section")
+    return params
+
+
+def declare_parameters(node, specs: Iterable[ParamSpec], package: str, filename: str,
+                       section: Optional[str] = None) -> None:
+    """Declare every spec with its description and range, default from the config YAML.
+
+    A spec without a default in the YAML, or a YAML key without a spec, is an error naming it.
+    """
+    specs = list(specs)
+    defaults = load_defaults(package, filename, section or node.get_name())
+    flat = _flatten(defaults)
+    names = {s.name for s in specs}
+    unknown = sorted(set(flat) - names)
+    if unknown:
+        raise KeyError(f"{package}/config/{filename}: unknown parameter '{unknown[0]}'")
+    for spec in specs:
+        if spec.name not in flat:
+            raise KeyError(f"{package}/config/{filename}: no default for '{spec.name}'")
+        value = flat[spec.name]
+        desc = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+        if spec.choices:
+            desc.additional_constraints = "one of: " + ", ".join(spec.choices)
+        if spec.range is not None:
+            lo, hi = spec.range
+            if isinstance(value, bool):
+                pass
+            elif isinstance(value, int):
+                desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+            elif isinstance(value, float):
+                desc.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                                to_value=float(hi), step=0.0)]
+            else:
+                desc.additional_constraints = f"each element in [{lo}, {hi}]"
+        node.declare_parameter(spec.name, value, desc)
+        check_param(spec, node.get_parameter(spec.name).value)
+
+
+def check_param(spec: ParamSpec, value) -> None:
+    """Raise ValueError if value breaks the spec (choices, element-wise range, finiteness)."""
+    if spec.choices and value not in spec.choices:
+        raise ValueError(f"parameter '{spec.name}' = {value!r}: must be one of {list(spec.choices)}")
+    if spec.range is not None and not isinstance(value, (str, bool)):
+        lo, hi = spec.range
+        vals = list(value) if isinstance(value, (list, tuple, np.ndarray)) else [value]
+        for v in vals:
+            if isinstance(v, str) or not math.isfinite(float(v)) or not lo <= float(v) <= hi:
+                raise ValueError(f"parameter '{spec.name}' = {value!r}: out of range [{lo}, {hi}]")
+
+
+def make_param_validator(specs: Iterable[ParamSpec]):
+    """on_set_parameters callback that rejects values outside the specs (arrays element-wise)."""
+    by_name = {s.name: s for s in specs}
+
+    def validate(params) -> SetParametersResult:
+        for p in params:
+            spec = by_name.get(p.name)
+            if spec is None:
+                continue
+            try:
+                check_param(spec, p.value)
+            except ValueError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+    return validate
+
+
+def _flatten(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+# -------------------------------------------------------------------------------- named arrays
+class MessageError(ValueError):
+    """A message that cannot be used; the text says why (for logs and diagnostics)."""
+
+
+def named_values(msg: JointState, field: str, expected: Sequence[str],
+                 allow_subset: bool = False) -> np.ndarray:
+    """Values of `field` of a JointState, reordered to `expected`. Validates names, sizes, NaN.
+
+    With allow_subset, names missing from the message come back as NaN (for partial updates).
+    """
+    names = list(msg.name)
+    values = np.asarray(getattr(msg, field), dtype=float)
+    if len(values) != len(names):
+        raise MessageError(f"{len(names)} names but {len(values)} {field} values")
+    if len(set(names)) != len(names):
+        raise MessageError("duplicate names")
+    unknown = [n for n in names if n not in expected]
+    if unknown:
+        raise MessageError(f"unknown name {unknown[0]!r}")
+    if not np.all(np.isfinite(values)):
+        raise MessageError(f"non-finite {field} value")
+    index = {n: i for i, n in enumerate(names)}
+    missing = [n for n in expected if n not in index]
+    if missing and not allow_subset:
+        raise MessageError(f"missing name {missing[0]!r}")
+    return np.array([values[index[n]] if n in index else np.nan for n in expected])
+
+
+def joint_state_msg(names: Sequence[str], stamp, position=None, velocity=None,
+                    effort=None, frame_id: str = "") -> JointState:
+    msg = JointState()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.name = list(names)
+    if position is not None:
+        msg.position = [float(x) for x in position]
+    if velocity is not None:
+        msg.velocity = [float(x) for x in velocity]
+    if effort is not None:
+        msg.effort = [float(x) for x in effort]
+    return msg
+
+
+# -------------------------------------------------------------------------------- diagnostics
+def diagnostic(name: str, hardware_id: str, level: int, message: str, values: dict
+               ) -> DiagnosticStatus:
+    st = DiagnosticStatus()
+    st.name = name
+    st.hardware_id = hardware_id
+    st.level = bytes([level]) if isinstance(level, int) else level
+    st.message = message
+    st.values = [KeyValue(key=str(k), value=_fmt(v)) for k, v in values.items()]
+    return st
+
+
+def diagnostic_array(stamp, statuses: List[DiagnosticStatus]) -> DiagnosticArray:
+    arr = DiagnosticArray()
+    arr.header.stamp = stamp
+    arr.status = statuses
+    return arr
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(_fmt(float(x)) if not isinstance(x, str) else x for x in v) + "]"
+    return str(v)
+
+
+class ThrottledLogger:
+    """Log a repeated error at most once per period (wall time), counting what was suppressed."""
+
+    def __init__(self, logger, period_s: float = 1.0):
+        import time
+        self._time = time.monotonic
+        self._logger = logger
+        self._period = period_s
+        self._last = {}
+        self._suppressed = {}
+
+    def error(self, key: str, text: str) -> None:
+        now = self._time()
+        if now - self._last.get(key, -1e9) >= self._period:
+            extra = self._suppressed.pop(key, 0)
+            self._logger.error(text + (f" ({extra} more suppressed)" if extra else ""))
+            self._last[key] = now
+        else:
+            self._suppressed[key] = self._suppressed.get(key, 0) + 1
+
+
+# ------------------------------------------------------------------------------------- main()
+def main_for(node_factory, args=None) -> int:
+    """Spin a node until SIGINT/SIGTERM, then destroy it cleanly (ros2/examples style).
+
+    The node may define `on_shutdown()`, called before destruction (e.g. to write a safe state).
+    """
+    rclpy.init(args=args)
+    node = None
+    stop = {"flag": False}
+
+    def _stop(signum, frame):
+        stop["flag"] = True
+
+    try:
+        node = node_factory()
+        signal.signal(signal.SIGTERM, _stop)
+        signal.signal(signal.SIGINT, _stop)
+        executor = rclpy.executors.SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not stop["flag"] and not getattr(node, "done", False):
+            executor.spin_once(timeout_sec=0.05)
+        return int(getattr(node, "exit_code", 0))
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        if node is not None:
+            if hasattr(node, "on_shutdown"):
+                node.on_shutdown()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.try_shutdown()

@@ -1,0 +1,1 @@
+"""Hardware bridge: proportional valves through D/A outputs, gyroscope feedback, safety."""

@@ -1,0 +1,1 @@
+"""Genetic-algorithm and damped-least-squares joint trajectory planning with curve fitting."""

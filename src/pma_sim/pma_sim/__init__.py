@@ -1,0 +1,1 @@
+"""MuJoCo simulator of the PMA shoulder rig, interchangeable with the hardware bridge."""
