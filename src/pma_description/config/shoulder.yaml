@@ -6,7 +6,7 @@
 schema_version: 1
 base_ellipse_m: {semi_major: 0.1, semi_minor: 0.07}
 hinge1_m: [0.0, 0.0, 0.17]
-hinge2_m: [0.08, 0.0, 0.0]
+hinge2_m: [0.07, 0.0, 0.0]
 end_point_m: [0.25, 0.0, 0.0]
 joint_limit_rad: 0.2094
 gravity_m_s2: [0.0, 0.0, -9.81]
@@ -16,7 +16,7 @@ links:
     com_m: [0.03, 0.0, -0.01]
     inertia_kg_m2: [0.0004, 0.0006, 0.0006, 0, 0, 0]
   humerus:
-    mass_kg: 0.5
+    mass_kg: 0.45
     com_m: [0.11, 0.0, 0.0]
     inertia_kg_m2: [0.00025, 0.0032, 0.0032, 0, 0, 0]
 muscle_types:
@@ -37,72 +37,72 @@ muscles:
   hinge: 1
   type: DMSP-10-110
   origin_m: [0.1, 0.0, 0.0]
-  insertion_m: [0.0152, 0.0133, -0.0342]
-  connector_length_m: 0.058
+  insertion_m: [-0.0163, 0.0063, -0.0054]
+  connector_length_m: 0.09387
   p_max_pa: 800000.0
 - name: pma_2
   hinge: 1
   type: DMSP-10-55
   origin_m: [0.0, 0.07, 0.0]
-  insertion_m: [-0.0116, 0.0137, -0.0212]
-  connector_length_m: 0.1107
+  insertion_m: [0.0021, -0.0089, -0.0011]
+  connector_length_m: 0.13237
   p_max_pa: 800000.0
 - name: pma_3
   hinge: 1
   type: DMSP-10-110
   origin_m: [-0.1, 0.0, 0.0]
-  insertion_m: [-0.0152, 0.0133, -0.0342]
-  connector_length_m: 0.058
+  insertion_m: [-0.0058, 0.0136, -0.0001]
+  connector_length_m: 0.08717
   p_max_pa: 800000.0
 - name: pma_4
   hinge: 1
   type: DMSP-10-55
   origin_m: [-0.0, -0.07, 0.0]
-  insertion_m: [-0.0116, -0.0137, -0.0212]
-  connector_length_m: 0.1107
+  insertion_m: [0.0119, -0.0027, -0.0041]
+  connector_length_m: 0.12689
   p_max_pa: 800000.0
 - name: pma_5
   hinge: 2
   type: DMSP-10-110
-  origin_m: [-0.0013, 0.0383, 0.0221]
+  origin_m: [-0.0113, 0.03828, 0.0221]
   insertion_m: [0.04, 0.0, 0.0262]
-  connector_length_m: 0.0222
+  connector_length_m: 0.02222
   p_max_pa: 800000.0
 - name: pma_6
   hinge: 2
   type: DMSP-10-110
-  origin_m: [-0.0013, 0.0, 0.0442]
-  insertion_m: [0.04, 0.0227, 0.0131]
-  connector_length_m: 0.0222
+  origin_m: [-0.0113, 0.0, 0.0442]
+  insertion_m: [0.04, 0.02269, 0.0131]
+  connector_length_m: 0.02222
   p_max_pa: 800000.0
 - name: pma_7
   hinge: 2
   type: DMSP-10-110
-  origin_m: [-0.0013, -0.0383, 0.0221]
-  insertion_m: [0.04, -0.0227, -0.0131]
-  connector_length_m: 0.0222
+  origin_m: [-0.0113, -0.03828, 0.0221]
+  insertion_m: [0.04, -0.02269, -0.0131]
+  connector_length_m: 0.02222
   p_max_pa: 800000.0
 - name: pma_8
   hinge: 2
   type: DMSP-10-110
-  origin_m: [-0.0013, -0.0383, -0.0221]
-  insertion_m: [0.04, -0.0227, 0.0131]
-  connector_length_m: 0.0222
+  origin_m: [-0.0113, -0.03828, -0.0221]
+  insertion_m: [0.04, -0.02269, 0.0131]
+  connector_length_m: 0.02222
   p_max_pa: 800000.0
 - name: pma_9
   hinge: 2
   type: DMSP-10-110
-  origin_m: [-0.0013, -0.0, -0.0442]
-  insertion_m: [0.04, 0.0227, -0.0131]
-  connector_length_m: 0.0222
+  origin_m: [-0.0113, -0.0, -0.0442]
+  insertion_m: [0.04, 0.02269, -0.0131]
+  connector_length_m: 0.02222
   p_max_pa: 800000.0
 - name: pma_10
   hinge: 2
   type: DMSP-10-110
-  origin_m: [-0.0013, 0.0383, -0.0221]
+  origin_m: [-0.0113, 0.03828, -0.0221]
   insertion_m: [0.04, -0.0, -0.0262]
-  connector_length_m: 0.0222
+  connector_length_m: 0.02222
   p_max_pa: 800000.0
 pretension_n: 60.0
 min_tension_n: 20.0
-force_closure_radius_nm: {hinge1: 2.0, hinge2: 2.0}
+force_closure_radius_nm: {hinge1: 1.0, hinge2: 4.0}

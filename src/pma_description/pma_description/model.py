@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .params import JOINT_NAMES, ShoulderParams, load_params
+from .params import JOINT_NAMES, ParameterError, ShoulderParams, load_params
 from .rotations import euler_xyz_to_matrix, rot_x, rot_y, rot_z
 from .urdf import build_urdf
 
@@ -52,6 +52,18 @@ class ShoulderModel:
         self.p_max = params.p_max_pa
         self.urdf = build_urdf(params)
         self._pin = None
+        self._check_home()
+
+    def _check_home(self):
+        """Every muscle must be within its working range at the home pose (else: name it)."""
+        eps = self.contractions(np.zeros(6))
+        for m, e in zip(self.params.muscles, eps):
+            if not -m.type.max_stretch <= e <= m.type.max_contraction:
+                raise ParameterError(
+                    f"{self.params.source}: muscle {m.name} is out of its working range at the "
+                    f"home pose: contraction {e:.3f} not in [{-m.type.max_stretch}, "
+                    f"{m.type.max_contraction}] (check its attachment points and connector "
+                    "length)")
 
     @classmethod
     def load(cls, path: str = None) -> "ShoulderModel":

@@ -55,9 +55,13 @@ class TonduLopez:
         return np.asarray(pressure_pa, dtype=float) * self.shape(eps)
 
     def pressure(self, force_n, eps, p_max_pa):
-        """P(F, eps), clamped to [0, p_max]; where the muscle gives no force, p_max if F > 0."""
+        """P(F, eps), clamped to [0, p_max]; where the muscle gives no force, p_max if F > 0.
+
+        A non-finite force maps to 0 Pa (vent): the valves never see NaN or a value above p_max.
+        """
         shape = self.shape(eps)
         force_n = np.asarray(force_n, dtype=float)
+        force_n = np.where(np.isfinite(force_n), force_n, 0.0)
         with np.errstate(divide="ignore", invalid="ignore"):
             p = np.where(shape > 0.0, force_n / np.where(shape > 0.0, shape, 1.0),
                          np.where(force_n > 0.0, np.inf, 0.0))

@@ -37,14 +37,14 @@
   <link name="humerus">
     <inertial>
       <origin xyz="0.11 0.0 0.0" rpy="0 0 0"/>
-      <mass value="0.5"/>
+      <mass value="0.45"/>
       <inertia ixx="0.00025" ixy="0.0" ixz="0.0" iyy="0.0032" iyz="0.0" izz="0.0032"/>
     </inertial>
   </link>
   <joint name="humerus_x" type="revolute">
     <parent link="scapula"/>
     <child link="humerus_x_link"/>
-    <origin xyz="0.08 0.0 0.0" rpy="0 0 0"/>
+    <origin xyz="0.07 0.0 0.0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
     <limit lower="-0.2094" upper="0.2094" effort="50.0" velocity="5.0"/>
   </joint>
@@ -78,7 +78,7 @@
   <joint name="pma_1_insertion_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_1_insertion"/>
-    <origin xyz="0.0152 0.0133 -0.0342" rpy="0 0 0"/>
+    <origin xyz="-0.0163 0.0063 -0.0054" rpy="0 0 0"/>
   </joint>
   <link name="pma_2_origin"/>
   <joint name="pma_2_origin_joint" type="fixed">
@@ -90,7 +90,7 @@
   <joint name="pma_2_insertion_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_2_insertion"/>
-    <origin xyz="-0.0116 0.0137 -0.0212" rpy="0 0 0"/>
+    <origin xyz="0.0021 -0.0089 -0.0011" rpy="0 0 0"/>
   </joint>
   <link name="pma_3_origin"/>
   <joint name="pma_3_origin_joint" type="fixed">
@@ -102,7 +102,7 @@
   <joint name="pma_3_insertion_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_3_insertion"/>
-    <origin xyz="-0.0152 0.0133 -0.0342" rpy="0 0 0"/>
+    <origin xyz="-0.0058 0.0136 -0.0001" rpy="0 0 0"/>
   </joint>
   <link name="pma_4_origin"/>
   <joint name="pma_4_origin_joint" type="fixed">
@@ -114,13 +114,13 @@
   <joint name="pma_4_insertion_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_4_insertion"/>
-    <origin xyz="-0.0116 -0.0137 -0.0212" rpy="0 0 0"/>
+    <origin xyz="0.0119 -0.0027 -0.0041" rpy="0 0 0"/>
   </joint>
   <link name="pma_5_origin"/>
   <joint name="pma_5_origin_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_5_origin"/>
-    <origin xyz="-0.0013 0.0383 0.0221" rpy="0 0 0"/>
+    <origin xyz="-0.0113 0.03828 0.0221" rpy="0 0 0"/>
   </joint>
   <link name="pma_5_insertion"/>
   <joint name="pma_5_insertion_joint" type="fixed">
@@ -132,55 +132,55 @@
   <joint name="pma_6_origin_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_6_origin"/>
-    <origin xyz="-0.0013 0.0 0.0442" rpy="0 0 0"/>
+    <origin xyz="-0.0113 0.0 0.0442" rpy="0 0 0"/>
   </joint>
   <link name="pma_6_insertion"/>
   <joint name="pma_6_insertion_joint" type="fixed">
     <parent link="humerus"/>
     <child link="pma_6_insertion"/>
-    <origin xyz="0.04 0.0227 0.0131" rpy="0 0 0"/>
+    <origin xyz="0.04 0.02269 0.0131" rpy="0 0 0"/>
   </joint>
   <link name="pma_7_origin"/>
   <joint name="pma_7_origin_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_7_origin"/>
-    <origin xyz="-0.0013 -0.0383 0.0221" rpy="0 0 0"/>
+    <origin xyz="-0.0113 -0.03828 0.0221" rpy="0 0 0"/>
   </joint>
   <link name="pma_7_insertion"/>
   <joint name="pma_7_insertion_joint" type="fixed">
     <parent link="humerus"/>
     <child link="pma_7_insertion"/>
-    <origin xyz="0.04 -0.0227 -0.0131" rpy="0 0 0"/>
+    <origin xyz="0.04 -0.02269 -0.0131" rpy="0 0 0"/>
   </joint>
   <link name="pma_8_origin"/>
   <joint name="pma_8_origin_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_8_origin"/>
-    <origin xyz="-0.0013 -0.0383 -0.0221" rpy="0 0 0"/>
+    <origin xyz="-0.0113 -0.03828 -0.0221" rpy="0 0 0"/>
   </joint>
   <link name="pma_8_insertion"/>
   <joint name="pma_8_insertion_joint" type="fixed">
     <parent link="humerus"/>
     <child link="pma_8_insertion"/>
-    <origin xyz="0.04 -0.0227 0.0131" rpy="0 0 0"/>
+    <origin xyz="0.04 -0.02269 0.0131" rpy="0 0 0"/>
   </joint>
   <link name="pma_9_origin"/>
   <joint name="pma_9_origin_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_9_origin"/>
-    <origin xyz="-0.0013 -0.0 -0.0442" rpy="0 0 0"/>
+    <origin xyz="-0.0113 -0.0 -0.0442" rpy="0 0 0"/>
   </joint>
   <link name="pma_9_insertion"/>
   <joint name="pma_9_insertion_joint" type="fixed">
     <parent link="humerus"/>
     <child link="pma_9_insertion"/>
-    <origin xyz="0.04 0.0227 -0.0131" rpy="0 0 0"/>
+    <origin xyz="0.04 0.02269 -0.0131" rpy="0 0 0"/>
   </joint>
   <link name="pma_10_origin"/>
   <joint name="pma_10_origin_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_10_origin"/>
-    <origin xyz="-0.0013 0.0383 -0.0221" rpy="0 0 0"/>
+    <origin xyz="-0.0113 0.03828 -0.0221" rpy="0 0 0"/>
   </joint>
   <link name="pma_10_insertion"/>
   <joint name="pma_10_insertion_joint" type="fixed">

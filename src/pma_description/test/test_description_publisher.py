@@ -1,0 +1,35 @@
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+
+def test_publishes_urdf_latched(model):
+    from std_msgs.msg import String
+
+    from pma_description.description_publisher import DescriptionPublisher
+    from pma_description.ros_common import LATCHED_QOS
+    from pma_description.testing import isolate_this_process
+
+    isolate_this_process()
+    rclpy.init()
+    try:
+        pub = DescriptionPublisher()
+        # A late subscriber still gets it: transient local, as robot_state_publisher.
+        time.sleep(0.2)
+        sub_node = rclpy.create_node("late_listener")
+        got = []
+        sub_node.create_subscription(String, "robot_description", lambda m: got.append(m.data),
+                                     LATCHED_QOS)
+        ex = rclpy.executors.SingleThreadedExecutor()
+        ex.add_node(pub)
+        ex.add_node(sub_node)
+        deadline = time.monotonic() + 10
+        while not got and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        assert got and got[0] == model.urdf
+        pub.destroy_node()
+        sub_node.destroy_node()
+    finally:
+        rclpy.shutdown()
