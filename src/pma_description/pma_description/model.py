@@ -13,23 +13,36 @@ Joint order: scapula_x, scapula_y, scapula_z, humerus_x, humerus_y, humerus_z
 
 from typing import Sequence
 
+import math
+
 import numpy as np
 
+from .muscle_force import TonduLopez
 from .params import JOINT_NAMES, ParameterError, ShoulderParams, load_params
-from .rotations import euler_xyz_to_matrix, rot_x, rot_y, rot_z
+from .rotations import euler_xyz_to_matrix
 from .urdf import build_urdf
 
 
-def _euler_derivatives(angles):
-    """R and dR/d(alpha, beta, gamma) for R = Rx Ry Rz."""
-    a, b, c = angles
-    rx, ry, rz = rot_x(a), rot_y(b), rot_z(c)
-    # d/dt Rk(t) = Rk(t) [axis]x
-    hx = np.array([[0, 0, 0], [0, 0, -1], [0, 1, 0]], dtype=float)
-    hy = np.array([[0, 0, 1], [0, 0, 0], [-1, 0, 0]], dtype=float)
-    hz = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 0]], dtype=float)
-    r = rx @ ry @ rz
-    return r, (rx @ hx @ ry @ rz, rx @ ry @ hy @ rz, r @ hz)
+def _euler_and_derivatives(a: float, b: float, c: float):
+    """R = Rx(a) Ry(b) Rz(c) and the stack (dR/da, dR/db, dR/dc), shape (3, 3, 3). Scalar math:
+    this is on the control loop's path."""
+    ca, sa, cb, sb, cc, sc = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(c), \
+        math.sin(c)
+    r = np.array([
+        [cb * cc, -cb * sc, sb],
+        [ca * sc + sa * sb * cc, ca * cc - sa * sb * sc, -sa * cb],
+        [sa * sc - ca * sb * cc, sa * cc + ca * sb * sc, ca * cb]])
+    d = np.array([
+        [[0.0, 0.0, 0.0],
+         [-sa * sc + ca * sb * cc, -sa * cc - ca * sb * sc, -ca * cb],
+         [ca * sc + sa * sb * cc, ca * cc - sa * sb * sc, -sa * cb]],
+        [[-sb * cc, sb * sc, cb],
+         [sa * cb * cc, -sa * cb * sc, sa * sb],
+         [-ca * cb * cc, ca * cb * sc, -ca * sb]],
+        [[-cb * sc, -cb * cc, 0.0],
+         [ca * cc - sa * sb * sc, -ca * sc - sa * sb * cc, 0.0],
+         [sa * cc + ca * sb * sc, -sa * sc + ca * sb * cc, 0.0]]])
+    return r, d
 
 
 class ShoulderModel:
@@ -42,14 +55,26 @@ class ShoulderModel:
         self.muscle_names = params.muscle_names
         self.n_muscles = len(params.muscles)
         ms = params.muscles
-        self._h1 = np.array([m.hinge == 1 for m in ms])
+        n1 = sum(m.hinge == 1 for m in ms)      # params guarantee: hinge-1 muscles come first
+        self._rows1, self._rows2 = slice(0, n1), slice(n1, len(ms))
         self._origin = np.array([m.origin_m for m in ms])
         self._insertion = np.array([m.insertion_m for m in ms])
+        # Per hinge: (moving attachments x_i, x_i^T, fixed part of the muscle vector).
+        self._hinge_terms = [
+            (self._insertion[rows], np.ascontiguousarray(self._insertion[rows].T),
+             offset - self._origin[rows], rows, cols)
+            for rows, offset, cols in ((self._rows1, params.hinge1_m, slice(0, 3)),
+                                       (self._rows2, params.hinge2_m, slice(3, 6)))]
         self.nominal_length = np.array([m.type.nominal_length_m for m in ms])
         self.connector_length = np.array([m.connector_length_m for m in ms])
         self.max_contraction = np.array([m.type.max_contraction for m in ms])
         self.max_stretch = np.array([m.type.max_stretch for m in ms])
         self.p_max = params.p_max_pa
+        fms = [m.type.force_model for m in ms]
+        self.force_model = TonduLopez(radius_m=np.array([f.radius_m for f in fms]),
+                                      a=np.array([f.a for f in fms]),
+                                      b=np.array([f.b for f in fms]),
+                                      k=np.array([f.k for f in fms]))
         self.urdf = build_urdf(params)
         self._pin = None
         self._check_home()
@@ -96,41 +121,44 @@ class ShoulderModel:
         r12 = _batch_euler(qs[:, :3])
         r23 = _batch_euler(qs[:, 3:])
         p = self.params
-        inner = p.hinge2_m + np.einsum("nij,j->ni", r23, p.end_point_m)
+        inner = p.hinge2_m + r23 @ p.end_point_m
         return p.hinge1_m + np.einsum("nij,nj->ni", r12, inner)
 
-    def _muscle_vectors(self, q):
-        """Attachment-to-attachment vectors (hinge 1 in frame 1, hinge 2 in frame 2)."""
-        r12, r23 = self.hinge_rotations(q)
-        p = self.params
-        d = np.empty((self.n_muscles, 3))
-        h1 = self._h1
-        d[h1] = self._insertion[h1] @ r12.T + p.hinge1_m - self._origin[h1]          # Eq. 2
-        d[~h1] = self._insertion[~h1] @ r23.T + p.hinge2_m - self._origin[~h1]       # Eq. 3
-        return d
+    def muscle_state(self, q):
+        """(lengths (10,), J = dL/dq (10, 6)) in one pass: what the control loop needs.
+
+        Eq. 2: L_i = |R12 B_i + O2 - A_i| (i = 1-4); Eq. 3: L_i = |R23 C_i + O3 - B_i| (5-10).
+        J (Eq. 7) in closed form: dL_i/dq_k = u_i . (dR/dq_k) x_i, u_i the unit muscle vector and
+        x_i its moving attachment; block diagonal by hinge.
+        """
+        q = self._q(q)
+        jac = np.zeros((self.n_muscles, 6))
+        lengths = np.empty(self.n_muscles)
+        for (x, xt, fixed, rows, cols), (rot, drot) in zip(
+                self._hinge_terms, (_euler_and_derivatives(q[0], q[1], q[2]),
+                                    _euler_and_derivatives(q[3], q[4], q[5]))):
+            vec = x @ rot.T + fixed                              # (n, 3) muscle vectors
+            length = np.sqrt(np.einsum("ij,ij->i", vec, vec))
+            # (drot @ x^T): (3 [k], 3 [xyz], n); contract xyz with the unit vectors.
+            jac[rows, cols] = np.einsum("kjn,nj->nk", drot @ xt, vec / length[:, None])
+            lengths[rows] = length
+        return lengths, jac
 
     def muscle_lengths(self, q) -> np.ndarray:
         """Distances between each muscle's attachment points (m), Eq. 2-3."""
-        return np.linalg.norm(self._muscle_vectors(q), axis=1)
+        return self.muscle_state(q)[0]
+
+    def contractions_from_lengths(self, lengths) -> np.ndarray:
+        """Contraction ratio of each muscle's active part: (L0 - (L - connectors)) / L0."""
+        active = np.asarray(lengths, dtype=float) - self.connector_length
+        return (self.nominal_length - active) / self.nominal_length
 
     def contractions(self, q) -> np.ndarray:
-        """Contraction ratio of each muscle's active part: (L0 - (L - connectors)) / L0."""
-        active = self.muscle_lengths(q) - self.connector_length
-        return (self.nominal_length - active) / self.nominal_length
+        return self.contractions_from_lengths(self.muscle_lengths(q))
 
     def muscle_jacobian(self, q) -> np.ndarray:
         """J = dL/dq (10 x 6, m/rad), closed form (Eq. 7); block diagonal by hinge."""
-        q = self._q(q)
-        d = self._muscle_vectors(q)
-        u = d / np.linalg.norm(d, axis=1, keepdims=True)
-        _, d1 = _euler_derivatives(q[:3])
-        _, d2 = _euler_derivatives(q[3:])
-        jac = np.zeros((self.n_muscles, 6))
-        h1 = self._h1
-        for k in range(3):
-            jac[h1, k] = np.einsum("ij,ij->i", u[h1], self._insertion[h1] @ d1[k].T)
-            jac[~h1, 3 + k] = np.einsum("ij,ij->i", u[~h1], self._insertion[~h1] @ d2[k].T)
-        return jac
+        return self.muscle_state(q)[1]
 
     def muscle_torque(self, q, tensions) -> np.ndarray:
         """Joint torques (N m) from muscle tensions (N, pulling > 0): tau = -J^T F."""
@@ -141,19 +169,15 @@ class ShoulderModel:
 
     def muscle_force(self, pressures_pa, q) -> np.ndarray:
         """Static tension (N) of every muscle at the given pressures and configuration."""
-        eps = self.contractions(q)
-        return np.array([m.type.force_model.force(p, e)
-                         for m, p, e in zip(self.params.muscles, pressures_pa, eps)])
+        return self.force_model.force(pressures_pa, self.contractions(q))
 
     def max_tensions(self, q) -> np.ndarray:
         """F_max(L): each muscle's force at its P_max at its current length."""
-        return self.muscle_force(self.p_max, q)
+        return self.force_model.force(self.p_max, self.contractions(q))
 
     def muscle_pressure(self, tensions, q) -> np.ndarray:
         """Inverse static model P(F, L) clamped to [0, P_max] per muscle (Pa)."""
-        eps = self.contractions(q)
-        return np.array([m.type.force_model.pressure(f, e, m.p_max_pa)
-                         for m, f, e in zip(self.params.muscles, tensions, eps)])
+        return self.force_model.pressure(tensions, self.contractions(q), self.p_max)
 
     # ------------------------------------------------------------------ dynamics (Eq. 4-6)
     @property

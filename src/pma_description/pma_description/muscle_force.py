@@ -31,7 +31,8 @@ DMSP10_MEASURED = np.array([
 
 @dataclass(frozen=True)
 class TonduLopez:
-    """Tondu-Lopez parameters of one muscle type (radius in m, a/b/k dimensionless)."""
+    """Tondu-Lopez parameters (radius in m, a/b/k dimensionless): scalars for one muscle type,
+    or arrays with one entry per muscle for the whole set (every method broadcasts)."""
 
     radius_m: float
     a: float
@@ -39,17 +40,17 @@ class TonduLopez:
     k: float
 
     @property
-    def area_m2(self) -> float:
-        return float(np.pi * self.radius_m ** 2)
+    def area_m2(self):
+        return np.pi * np.asarray(self.radius_m) ** 2
 
     def shape(self, eps):
         """Force per unit pressure, N/Pa, at contraction eps (>= 0: the muscle only pulls)."""
         eps = np.asarray(eps, dtype=float)
         return self.area_m2 * np.maximum(self.a * (1.0 - self.k * eps) ** 2 - self.b, 0.0)
 
-    def zero_force_contraction(self) -> float:
+    def zero_force_contraction(self):
         """Contraction ratio at which the muscle gives no force at any pressure."""
-        return float((1.0 - np.sqrt(self.b / self.a)) / self.k)
+        return (1.0 - np.sqrt(np.asarray(self.b) / self.a)) / self.k
 
     def force(self, pressure_pa, eps):
         return np.asarray(pressure_pa, dtype=float) * self.shape(eps)
