@@ -23,26 +23,30 @@ from .rotations import euler_xyz_to_matrix
 from .urdf import build_urdf
 
 
-def _euler_and_derivatives(a: float, b: float, c: float):
-    """R = Rx(a) Ry(b) Rz(c) and the stack (dR/da, dR/db, dR/dc), shape (3, 3, 3). Scalar math:
-    this is on the control loop's path."""
+def _euler_terms(a: float, b: float, c: float) -> list:
+    """The 36 entries of R = Rx(a) Ry(b) Rz(c) followed by dR/da, dR/db, dR/dc (row-major).
+    Scalar math into one flat list: this is on the control loop's path."""
     ca, sa, cb, sb, cc, sc = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(c), \
         math.sin(c)
-    r = np.array([
-        [cb * cc, -cb * sc, sb],
-        [ca * sc + sa * sb * cc, ca * cc - sa * sb * sc, -sa * cb],
-        [sa * sc - ca * sb * cc, sa * cc + ca * sb * sc, ca * cb]])
-    d = np.array([
-        [[0.0, 0.0, 0.0],
-         [-sa * sc + ca * sb * cc, -sa * cc - ca * sb * sc, -ca * cb],
-         [ca * sc + sa * sb * cc, ca * cc - sa * sb * sc, -sa * cb]],
-        [[-sb * cc, sb * sc, cb],
-         [sa * cb * cc, -sa * cb * sc, sa * sb],
-         [-ca * cb * cc, ca * cb * sc, -ca * sb]],
-        [[-cb * sc, -cb * cc, 0.0],
-         [ca * cc - sa * sb * sc, -ca * sc - sa * sb * cc, 0.0],
-         [sa * cc + ca * sb * sc, -sa * sc + ca * sb * cc, 0.0]]])
-    return r, d
+    return [
+        cb * cc, -cb * sc, sb,
+        ca * sc + sa * sb * cc, ca * cc - sa * sb * sc, -sa * cb,
+        sa * sc - ca * sb * cc, sa * cc + ca * sb * sc, ca * cb,
+        0.0, 0.0, 0.0,
+        -sa * sc + ca * sb * cc, -sa * cc - ca * sb * sc, -ca * cb,
+        ca * sc + sa * sb * cc, ca * cc - sa * sb * sc, -sa * cb,
+        -sb * cc, sb * sc, cb,
+        sa * cb * cc, -sa * cb * sc, sa * sb,
+        -ca * cb * cc, ca * cb * sc, -ca * sb,
+        -cb * sc, -cb * cc, 0.0,
+        ca * cc - sa * sb * sc, -ca * sc - sa * sb * cc, 0.0,
+        sa * cc + ca * sb * sc, -sa * sc + ca * sb * cc, 0.0]
+
+
+def euler_and_derivatives(q):
+    """For both hinges: array (2, 4, 3, 3) = [hinge][R, dR/da, dR/db, dR/dc]."""
+    return np.array(_euler_terms(q[0], q[1], q[2]) + _euler_terms(q[3], q[4], q[5])
+                    ).reshape(2, 4, 3, 3)
 
 
 class ShoulderModel:
@@ -134,9 +138,9 @@ class ShoulderModel:
         q = self._q(q)
         jac = np.zeros((self.n_muscles, 6))
         lengths = np.empty(self.n_muscles)
-        for (x, xt, fixed, rows, cols), (rot, drot) in zip(
-                self._hinge_terms, (_euler_and_derivatives(q[0], q[1], q[2]),
-                                    _euler_and_derivatives(q[3], q[4], q[5]))):
+        for (x, xt, fixed, rows, cols), terms in zip(self._hinge_terms,
+                                                      euler_and_derivatives(q)):
+            rot, drot = terms[0], terms[1:]
             vec = x @ rot.T + fixed                              # (n, 3) muscle vectors
             length = np.sqrt(np.einsum("ij,ij->i", vec, vec))
             # (drot @ x^T): (3 [k], 3 [xyz], n); contract xyz with the unit vectors.
