@@ -13,21 +13,21 @@
       <site name="pma_1_origin" pos="0.1 0.0 0.0" size="0.004"/>
         <site name="pma_2_origin" pos="0.0 0.07 0.0" size="0.004"/>
         <site name="pma_3_origin" pos="-0.1 0.0 0.0" size="0.004"/>
-        <site name="pma_4_origin" pos="-0.0 -0.07 0.0" size="0.004"/>
+        <site name="pma_4_origin" pos="0.0 -0.07 0.0" size="0.004"/>
       <body name="scapula" pos="0.0 0.0 0.17">
         <inertial pos="0.03 0.0 -0.01" mass="0.35" fullinertia="0.0004 0.0006 0.0006 0.0 0.0 0.0"/>
         <joint name="scapula_ball" type="ball"/>
         <geom name="scapula_bar" type="capsule" fromto="0 0 0 0.07 0.0 0.0" size="0.008"/>
         <site name="scapula_imu" pos="0 0 0" size="0.006"/>
-        <site name="pma_1_insertion" pos="-0.0163 0.0063 -0.0054" size="0.004"/>
-        <site name="pma_2_insertion" pos="0.0021 -0.0089 -0.0011" size="0.004"/>
-        <site name="pma_3_insertion" pos="-0.0058 0.0136 -0.0001" size="0.004"/>
-        <site name="pma_4_insertion" pos="0.0119 -0.0027 -0.0041" size="0.004"/>
+        <site name="pma_1_insertion" pos="-0.0132 -0.0048 -0.0006" size="0.004"/>
+        <site name="pma_2_insertion" pos="0.0126 0.0027 0.0" size="0.004"/>
+        <site name="pma_3_insertion" pos="-0.0033 -0.0067 -0.0001" size="0.004"/>
+        <site name="pma_4_insertion" pos="0.0032 0.0121 -0.0001" size="0.004"/>
         <site name="pma_5_origin" pos="-0.0113 0.03828 0.0221" size="0.004"/>
         <site name="pma_6_origin" pos="-0.0113 0.0 0.0442" size="0.004"/>
         <site name="pma_7_origin" pos="-0.0113 -0.03828 0.0221" size="0.004"/>
         <site name="pma_8_origin" pos="-0.0113 -0.03828 -0.0221" size="0.004"/>
-        <site name="pma_9_origin" pos="-0.0113 -0.0 -0.0442" size="0.004"/>
+        <site name="pma_9_origin" pos="-0.0113 0.0 -0.0442" size="0.004"/>
         <site name="pma_10_origin" pos="-0.0113 0.03828 -0.0221" size="0.004"/>
         <body name="humerus" pos="0.07 0.0 0.0">
           <inertial pos="0.11 0.0 0.0" mass="0.45" fullinertia="0.00025 0.0032 0.0032 0.0 0.0 0.0"/>
@@ -40,7 +40,7 @@
         <site name="pma_7_insertion" pos="0.04 -0.02269 -0.0131" size="0.004"/>
         <site name="pma_8_insertion" pos="0.04 -0.02269 0.0131" size="0.004"/>
         <site name="pma_9_insertion" pos="0.04 0.02269 -0.0131" size="0.004"/>
-        <site name="pma_10_insertion" pos="0.04 -0.0 -0.0262" size="0.004"/>
+        <site name="pma_10_insertion" pos="0.04 0.0 -0.0262" size="0.004"/>
         </body>
       </body>
     </body>

@@ -22,11 +22,12 @@ def generate(model: ShoulderModel) -> dict:
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--params", default=None, help="shoulder parameters YAML")
+    parser.add_argument("--params", default=None,
+                        help="shoulder parameters YAML (default: OUT/config/shoulder.yaml)")
     parser.add_argument("--out", default=os.path.dirname(os.path.dirname(
         os.path.abspath(__file__))), help="package directory to write urdf/ and mjcf/ into")
     args = parser.parse_args(argv)
-    model = ShoulderModel.load(args.params)
+    model = ShoulderModel.load(args.params or os.path.join(args.out, "config", "shoulder.yaml"))
     for rel, text in generate(model).items():
         path = os.path.join(args.out, rel)
         os.makedirs(os.path.dirname(path), exist_ok=True)

@@ -78,7 +78,7 @@
   <joint name="pma_1_insertion_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_1_insertion"/>
-    <origin xyz="-0.0163 0.0063 -0.0054" rpy="0 0 0"/>
+    <origin xyz="-0.0132 -0.0048 -0.0006" rpy="0 0 0"/>
   </joint>
   <link name="pma_2_origin"/>
   <joint name="pma_2_origin_joint" type="fixed">
@@ -90,7 +90,7 @@
   <joint name="pma_2_insertion_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_2_insertion"/>
-    <origin xyz="0.0021 -0.0089 -0.0011" rpy="0 0 0"/>
+    <origin xyz="0.0126 0.0027 0.0" rpy="0 0 0"/>
   </joint>
   <link name="pma_3_origin"/>
   <joint name="pma_3_origin_joint" type="fixed">
@@ -102,19 +102,19 @@
   <joint name="pma_3_insertion_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_3_insertion"/>
-    <origin xyz="-0.0058 0.0136 -0.0001" rpy="0 0 0"/>
+    <origin xyz="-0.0033 -0.0067 -0.0001" rpy="0 0 0"/>
   </joint>
   <link name="pma_4_origin"/>
   <joint name="pma_4_origin_joint" type="fixed">
     <parent link="trunk"/>
     <child link="pma_4_origin"/>
-    <origin xyz="-0.0 -0.07 0.0" rpy="0 0 0"/>
+    <origin xyz="0.0 -0.07 0.0" rpy="0 0 0"/>
   </joint>
   <link name="pma_4_insertion"/>
   <joint name="pma_4_insertion_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_4_insertion"/>
-    <origin xyz="0.0119 -0.0027 -0.0041" rpy="0 0 0"/>
+    <origin xyz="0.0032 0.0121 -0.0001" rpy="0 0 0"/>
   </joint>
   <link name="pma_5_origin"/>
   <joint name="pma_5_origin_joint" type="fixed">
@@ -168,7 +168,7 @@
   <joint name="pma_9_origin_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_9_origin"/>
-    <origin xyz="-0.0113 -0.0 -0.0442" rpy="0 0 0"/>
+    <origin xyz="-0.0113 0.0 -0.0442" rpy="0 0 0"/>
   </joint>
   <link name="pma_9_insertion"/>
   <joint name="pma_9_insertion_joint" type="fixed">
@@ -186,6 +186,6 @@
   <joint name="pma_10_insertion_joint" type="fixed">
     <parent link="humerus"/>
     <child link="pma_10_insertion"/>
-    <origin xyz="0.04 -0.0 -0.0262" rpy="0 0 0"/>
+    <origin xyz="0.04 0.0 -0.0262" rpy="0 0 0"/>
   </joint>
 </robot>
