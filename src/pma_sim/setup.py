@@ -22,6 +22,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
+            'mujoco_sim = pma_sim.sim_node:main',
         ],
     },
 )

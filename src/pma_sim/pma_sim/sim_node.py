@@ -1,0 +1,366 @@
+"""mujoco_sim: the MuJoCo plant as a ROS 2 node, interchangeable with the hardware bridge.
+
+Thin shell: parameters, message conversion and timing; the plant, valves, IMUs and the lockstep
+protocol are the plain modules of this package. Topics and the lockstep protocol follow
+docs/interfaces.md. Timers run on the steady clock, so the node never waits for the /clock it
+publishes itself, even when a launch file sets use_sim_time for every node.
+"""
+
+import sys
+import time
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import Point, PointStamped
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from pma_description import JOINT_NAMES, ParameterError, load_params
+from pma_description.ros_common import (MessageError, ParamSpec, ThrottledLogger,
+                                        declare_parameters, diagnostic, diagnostic_array,
+                                        joint_state_msg, main_for, make_param_validator,
+                                        named_values, state_qos, STATE_QOS)
+
+from .imu import SEGMENTS
+from .lockstep import FINISHED, RUNNING, WAITING, Lockstep, RealTimePacer
+from .plant import Plant
+from .plant_file import PlantFileError, default_plant_path, load_plant
+
+NODE_NAME = "mujoco_sim"
+EXIT_LINGER_S = 0.5        # keep the last messages flowing before the process exits
+POLL_PERIOD_S = 0.02       # lockstep: graph checks and resends
+
+SPECS = [
+    ParamSpec("plant_file", "Plant YAML (how the rig differs from the nominal model); "
+              "empty = pma_sim/config/plant_nominal.yaml", read_only=True),
+    ParamSpec("params_file", "Shoulder parameters YAML; empty = pma_description's "
+              "config/shoulder.yaml", read_only=True),
+    ParamSpec("physics_rate_hz", "Physics step rate (Hz)", (100.0, 10000.0), read_only=True),
+    ParamSpec("clock_mode", "realtime: step on the wall clock; lockstep: one control period "
+              "per pressure command", choices=("realtime", "lockstep"), read_only=True),
+    ParamSpec("control_period_s", "Lockstep: simulated time per command (s), a whole number "
+              "of physics steps", (1e-4, 1.0), read_only=True),
+    ParamSpec("lockstep_wait_subscribers", "Lockstep: joint_states subscribers to wait for "
+              "before t = 0", (0, 100), read_only=True),
+    ParamSpec("lockstep_resend_s", "Lockstep: publish the last state again after this long "
+              "without a command (wall s)", (0.01, 60.0), read_only=True),
+    ParamSpec("max_sim_time_s", "Stop at this simulated time and exit 0; 0 = run forever",
+              (0.0, 1e6), read_only=True),
+    ParamSpec("initial_pressure_pa", "Valve pressure at start in every muscle (Pa); -1 = the "
+              "pressure of each muscle's pretension_n at the home pose", (-1.0, 8e5),
+              read_only=True),
+    ParamSpec("best_effort_qos", "Best-effort QoS on the state and command topics",
+              read_only=True),
+    ParamSpec("publish_markers", "Publish pma/markers (muscles coloured by pressure)"),
+    ParamSpec("marker_rate_hz", "pma/markers rate in simulated time (Hz)", (0.1, 100.0),
+              read_only=True),
+    ParamSpec("diagnostics_rate_hz", "/diagnostics rate (wall Hz)", (0.1, 100.0),
+              read_only=True),
+    ParamSpec("max_catch_up_s", "Realtime: most simulated time run at once after a stall; "
+              "beyond it the lost time is dropped and counted", (0.001, 10.0), read_only=True),
+]
+
+# MessageError text -> diagnostics counter
+_REJECT_KINDS = (("non-finite", "rejected_non_finite"), ("names but", "rejected_wrong_length"),
+                 ("missing name", "rejected_wrong_length"), ("unknown name",
+                                                             "rejected_unknown_name"),
+                 ("duplicate", "rejected_duplicate_name"))
+
+
+def _stamp(t_ns: int) -> Time:
+    return Time(sec=int(t_ns // 1_000_000_000), nanosec=int(t_ns % 1_000_000_000))
+
+
+def _ns(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+class MujocoSim(Node):
+    def __init__(self):
+        super().__init__(NODE_NAME)
+        declare_parameters(self, SPECS, "pma_sim", "mujoco_sim.yaml")
+        self.add_on_set_parameters_callback(make_param_validator(SPECS))
+        get = lambda name: self.get_parameter(name).value  # noqa: E731
+        self.exit_code = 0
+        self.done = False
+        self._log = ThrottledLogger(self.get_logger(), 1.0)
+
+        params = load_params(get("params_file") or None)
+        plant_file = get("plant_file") or default_plant_path()
+        config = load_plant(plant_file)
+        rate = float(get("physics_rate_hz"))
+        self.plant = Plant(params, config, rate, self._initial_pressure(params, get))
+        dt = self.plant.dt
+        self.period_steps = int(round(get("control_period_s") / dt))
+        if self.period_steps < 1 or abs(self.period_steps * dt - get("control_period_s")) > 1e-9:
+            raise ValueError(f"control_period_s {get('control_period_s')} is not a whole number "
+                             f"of physics steps of {dt} s")
+        self.muscles = self.plant.muscle_names
+        self.max_time_ns = int(round(get("max_sim_time_s") * 1e9))
+        self.lockstep_mode = get("clock_mode") == "lockstep"
+        self._marker_period_ns = int(round(1e9 / get("marker_rate_hz")))
+        self._next_marker_ns = 0
+        self._last_imu_ns = None
+        self._finish_wall = None
+        self.counts = {"commands": 0, "applied": 0, "rejected": 0, "rejected_non_finite": 0,
+                       "rejected_wrong_length": 0, "rejected_unknown_name": 0,
+                       "rejected_duplicate_name": 0, "clamped_high_values": 0,
+                       "clamped_low_values": 0, "clamped_commands": 0}
+        self._reported = dict(self.counts)
+        self._wall_start = time.monotonic()
+
+        qos = state_qos(get("best_effort_qos"))
+        self.pub_clock = self.create_publisher(ClockMsg, "/clock", STATE_QOS)
+        self.pub_imu = {s: self.create_publisher(Imu, f"imu/{s}", qos) for s in SEGMENTS}
+        self.pub_joints = self.create_publisher(JointState, "joint_states", qos)
+        self.pub_pressure = self.create_publisher(JointState, "pma/pressure", qos)
+        self.pub_gt_joints = self.create_publisher(JointState, "sim/ground_truth/joint_states", qos)
+        self.pub_gt_end = self.create_publisher(PointStamped, "sim/ground_truth/end_point", qos)
+        self.pub_markers = self.create_publisher(MarkerArray, "pma/markers", qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(JointState, "pma/pressure_command", self._on_command, qos)
+
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._steady = steady
+        self.create_timer(1.0 / get("diagnostics_rate_hz"), self._publish_diagnostics,
+                          clock=steady)
+        if self.lockstep_mode:
+            self.lockstep = Lockstep(self.period_steps * self.plant.dt_ns,
+                                     get("lockstep_resend_s"), self.max_time_ns,
+                                     get("lockstep_wait_subscribers"))
+            self.create_timer(POLL_PERIOD_S, self._lockstep_poll, clock=steady)
+        else:
+            self.lockstep = None
+            self.pacer = RealTimePacer(self.plant.dt_ns, get("max_catch_up_s"))
+            self.create_timer(1.0 / config.imu_rate_hz, self._realtime_tick, clock=steady)
+        self.get_logger().info(
+            f"mujoco_sim: {get('clock_mode')}, physics {rate:g} Hz, control period "
+            f"{self.period_steps * dt:g} s, IMU {config.imu_rate_hz:g} Hz, plant {plant_file}")
+
+    @staticmethod
+    def _initial_pressure(params, get):
+        p0 = get("initial_pressure_pa")
+        if p0 >= 0:
+            return p0
+        from pma_description import ShoulderModel
+        model = ShoulderModel(params)
+        q0 = np.zeros(len(JOINT_NAMES))
+        return model.muscle_pressure(np.full(model.n_muscles, params.pretension_n), q0)
+
+    # --------------------------------------------------------------------------- commands
+    def _on_command(self, msg: JointState) -> None:
+        self.counts["commands"] += 1
+        if self.lockstep_mode and not self.lockstep.on_command(_ns(msg.header.stamp)):
+            self._log.error("stale", f"lockstep: ignored a command stamped {_ns(msg.header.stamp)}"
+                            f" ns (waiting for {self.lockstep.state_time_ns} ns, "
+                            f"state {self.lockstep.state})")
+            return
+        command = self._validate(msg)
+        if not self.lockstep_mode:
+            self._catch_up()                        # the command takes effect from now
+        if command is not None:
+            high, low = self.plant.set_command(command)
+            self.counts["applied"] += 1
+            if high or low:
+                self.counts["clamped_high_values"] += high
+                self.counts["clamped_low_values"] += low
+                self.counts["clamped_commands"] += 1
+                self._log.error("clamp", f"pressure command out of [0, P_max]: {high} above, "
+                                f"{low} below; clamped")
+        if self.lockstep_mode:
+            self.plant.step(None, self.period_steps)
+            self._publish_state()
+            self._after_lockstep_publish()
+
+    def _validate(self, msg: JointState):
+        """The command as pressures in muscle order, or None (counted, logged: last one holds)."""
+        try:
+            return named_values(msg, "effort", self.muscles)
+        except (MessageError, ValueError, TypeError) as exc:
+            text = str(exc)
+            self.counts["rejected"] += 1
+            kind = next((k for key, k in _REJECT_KINDS if key in text), None)
+            if kind:
+                self.counts[kind] += 1
+            self._log.error(kind or "rejected", f"rejected pma/pressure_command: {text}; "
+                            "holding the last valid command")
+            return None
+
+    # --------------------------------------------------------------------------- clocks
+    def _catch_up(self) -> None:
+        """Realtime: run the physics steps due by the wall clock."""
+        n = self.pacer.steps_due(time.monotonic_ns(), self.plant.step_count)
+        if self.max_time_ns > 0:
+            n = min(n, max(0, (self.max_time_ns - self.plant.time_ns) // self.plant.dt_ns))
+        if n > 0:
+            self.plant.step(None, n)
+
+    def _realtime_tick(self) -> None:
+        if self._finishing():
+            return
+        self._catch_up()
+        self._publish_state()
+        if self.max_time_ns > 0 and self.plant.time_ns >= self.max_time_ns:
+            self._finish(f"reached max_sim_time_s at {self.plant.time:.3f} s")
+
+    def _lockstep_poll(self) -> None:
+        if self._finishing():
+            return
+        ls = self.lockstep
+        if ls.state == WAITING:
+            if ls.ready(self.count_publishers("pma/pressure_command"),
+                        self.count_subscribers("joint_states")):
+                self.get_logger().info("lockstep: graph ready, publishing t = 0")
+                self._publish_state()
+                self._after_lockstep_publish()
+        elif ls.state == RUNNING and ls.resend_due(time.monotonic()):
+            self.get_logger().warning(f"lockstep: no command for {ls.resend_s} s; publishing "
+                                      f"the state at t = {ls.state_time_ns * 1e-9:.6f} s again")
+            self.pub_clock.publish(ClockMsg(clock=_stamp(ls.state_time_ns)))
+            self.pub_joints.publish(self._joint_states_msg())
+
+    def _after_lockstep_publish(self) -> None:
+        self.lockstep.published(self.plant.time_ns, time.monotonic())
+        if self.lockstep.state == FINISHED:
+            self._finish(f"reached max_sim_time_s at {self.plant.time:.3f} s")
+
+    def _finish(self, why: str) -> None:
+        if self._finish_wall is None:
+            self.get_logger().info(f"mujoco_sim: {why}; exiting")
+            self._finish_wall = time.monotonic()
+
+    def _finishing(self) -> bool:
+        if self._finish_wall is None:
+            return False
+        if time.monotonic() - self._finish_wall >= EXIT_LINGER_S:
+            self.done = True
+        return True
+
+    # --------------------------------------------------------------------------- publishing
+    def _joint_states_msg(self) -> JointState:
+        q, qd = self.plant.joint_states()
+        return joint_state_msg(JOINT_NAMES, _stamp(self.plant.time_ns), q, qd)
+
+    def _publish_state(self) -> None:
+        plant = self.plant
+        t_ns = plant.time_ns
+        stamp = _stamp(t_ns)
+        self.pub_clock.publish(ClockMsg(clock=stamp))
+        sample = plant.imu_sample
+        if sample.time_ns != self._last_imu_ns:
+            self._last_imu_ns = sample.time_ns
+            for i, seg in enumerate(SEGMENTS):
+                self.pub_imu[seg].publish(self._imu_msg(sample, i, seg))
+        self.pub_joints.publish(self._joint_states_msg())
+        self.pub_pressure.publish(joint_state_msg(self.muscles, stamp, effort=plant.pressure))
+        q, qd = plant.ground_truth()
+        self.pub_gt_joints.publish(joint_state_msg(JOINT_NAMES, stamp, q, qd))
+        end = plant.end_point()
+        pt = PointStamped()
+        pt.header.stamp = stamp
+        pt.header.frame_id = "trunk"
+        pt.point = Point(x=float(end[0]), y=float(end[1]), z=float(end[2]))
+        self.pub_gt_end.publish(pt)
+        if t_ns >= self._next_marker_ns:
+            self._next_marker_ns = t_ns + self._marker_period_ns
+            if self.get_parameter("publish_markers").value:
+                self.pub_markers.publish(self._markers(stamp))
+
+    def _imu_msg(self, sample, i: int, segment: str) -> Imu:
+        cfg = self.plant.config
+        msg = Imu()
+        msg.header.stamp = _stamp(sample.time_ns)
+        msg.header.frame_id = segment
+        w, x, y, z = (float(v) for v in sample.quat[i])
+        msg.orientation.w, msg.orientation.x, msg.orientation.y, msg.orientation.z = w, x, y, z
+        r = sample.rate[i]
+        msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = (
+            float(r[0]), float(r[1]), float(r[2]))
+        va, vr = cfg.imu_angle_noise_rad ** 2, cfg.imu_rate_noise_rad_s ** 2
+        msg.orientation_covariance = [va, 0.0, 0.0, 0.0, va, 0.0, 0.0, 0.0, va]
+        msg.angular_velocity_covariance = [vr, 0.0, 0.0, 0.0, vr, 0.0, 0.0, 0.0, vr]
+        msg.linear_acceleration_covariance = [-1.0] + [0.0] * 8   # not measured
+        return msg
+
+    def _markers(self, stamp) -> MarkerArray:
+        plant = self.plant
+        paths = plant.muscle_paths()
+        frac = np.clip(plant.pressure / plant.p_max, 0.0, 1.0)
+        arr = MarkerArray()
+        for i, name in enumerate(self.muscles):
+            m = Marker()
+            m.header.stamp = stamp
+            m.header.frame_id = "trunk"
+            m.ns = "pma_muscles"
+            m.id = i
+            m.type = Marker.LINE_STRIP
+            m.action = Marker.ADD
+            m.pose.orientation.w = 1.0
+            m.scale.x = 0.006
+            m.color = ColorRGBA(r=float(frac[i]), g=0.2, b=float(1.0 - frac[i]), a=1.0)
+            m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in paths[i]]
+            m.text = name
+            arr.markers.append(m)
+        bones = Marker()
+        bones.header.stamp = stamp
+        bones.header.frame_id = "trunk"
+        bones.ns = "pma_links"
+        bones.id = 0
+        bones.type = Marker.LINE_STRIP
+        bones.action = Marker.ADD
+        bones.pose.orientation.w = 1.0
+        bones.scale.x = 0.01
+        bones.color = ColorRGBA(r=0.7, g=0.7, b=0.75, a=1.0)
+        pts = [np.zeros(3), *plant.link_origins(), plant.end_point()]
+        bones.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in pts]
+        arr.markers.append(bones)
+        return arr
+
+    def _publish_diagnostics(self) -> None:
+        plant = self.plant
+        wall = time.monotonic() - self._wall_start
+        fresh = {k: self.counts[k] - self._reported[k] for k in self.counts}
+        self._reported = dict(self.counts)
+        level = DiagnosticStatus.OK
+        message = "running"
+        if fresh["rejected"] or fresh["clamped_commands"]:
+            level, message = DiagnosticStatus.WARN, "bad or out-of-range pressure commands"
+        if plant.instabilities:
+            level, message = DiagnosticStatus.WARN, "physics diverged and was reset"
+        values = dict(self.counts)
+        values.update({"sim_time_s": plant.time, "wall_time_s": wall,
+                       "real_time_factor": plant.time / wall if wall > 0 else 0.0,
+                       "clock_mode": "lockstep" if self.lockstep_mode else "realtime",
+                       "physics_steps": plant.step_count,
+                       "physics_instabilities": plant.instabilities})
+        if self.lockstep_mode:
+            ls = self.lockstep
+            values.update({"lockstep_state": ls.state, "lockstep_steps": ls.steps,
+                           "lockstep_stale_commands": ls.stale,
+                           "lockstep_resends": ls.resends})
+            if ls.state == WAITING:
+                message = "lockstep: waiting for the controller"
+        else:
+            values.update({"realtime_stalls": self.pacer.stalls,
+                           "realtime_dropped_s": self.pacer.dropped_steps * plant.dt})
+        status = diagnostic(f"{NODE_NAME}: plant", NODE_NAME, level, message, values)
+        self.pub_diag.publish(diagnostic_array(self.get_clock().now().to_msg(), [status]))
+
+
+def main(args=None) -> None:
+    try:
+        code = main_for(MujocoSim, args)
+    except (PlantFileError, ParameterError, ValueError, KeyError, OSError) as exc:
+        print(f"{NODE_NAME}: error: {exc}", file=sys.stderr)
+        code = 1
+    sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()

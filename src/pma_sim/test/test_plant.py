@@ -1,0 +1,174 @@
+"""The MuJoCo plant against the controller's model: statics, force scaling, friction, sensing."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from scipy.optimize import nnls
+
+from pma_description import ShoulderModel, load_params
+from pma_sim.plant import Plant
+from pma_sim.plant_file import PlantConfig
+
+EXACT = dict(pressure_resolution_pa=0.0)        # no D/A steps: compare with the model exactly
+
+
+@pytest.fixture(scope="module")
+def params():
+    return load_params()
+
+
+@pytest.fixture(scope="module")
+def model(params):
+    return ShoulderModel(params)
+
+
+def gravity_allocation(model, q):
+    """Tensions holding q against gravity (-J^T F = G), each at least the largest floor that
+    the geometry allows (min_tension_n if it can); pressures by the model's inverse."""
+    a = -model.muscle_jacobian(q).T
+    g = model.gravity(q)
+    for floor in model.params.min_tension_n * np.array([1.0, 0.5, 0.25, 0.0]):
+        x, res = nnls(a, g - a @ np.full(model.n_muscles, floor))
+        if res < 1e-9:
+            return floor + x, model.muscle_pressure(floor + x, q)
+    pytest.fail(f"gravity at q = {q} cannot be held by pulling muscles")
+
+
+def euler_angles(plant):
+    return plant.ground_truth()[0]
+
+
+def test_gravity_allocation_holds_the_arm_still(params, model):
+    q0 = np.zeros(6)
+    tensions, pressures = gravity_allocation(model, q0)
+    plant = Plant(params, PlantConfig(**EXACT), 1000.0, initial_pressure_pa=pressures)
+    assert np.allclose(plant.tension, tensions, rtol=1e-9)
+    free = Plant(params, PlantConfig(**EXACT), 1000.0, initial_pressure_pa=0.0)
+    # the plant's muscle torques cancel the plant's gravity: no acceleration at the start ...
+    assert np.abs(plant.data.qacc).max() < 1e-6 * np.abs(free.data.qacc).max()
+    worst = 0.0
+    for _ in range(150):                                   # ... and it stays put for 0.3 s
+        plant.step(None, 2)
+        worst = max(worst, np.abs(euler_angles(plant)).max())
+    assert worst < 1e-6
+    free.step(None, 300)
+    assert np.abs(euler_angles(free)).max() > 1e-2            # unsupported, it falls
+
+
+def test_d_a_quantization_torque_stays_within_half_a_code(params, model):
+    q0 = np.zeros(6)
+    _, pressures = gravity_allocation(model, q0)
+    plant = Plant(params, PlantConfig(), 1000.0, initial_pressure_pa=pressures)
+    lsb = plant.p_max / 4095
+    assert np.all(np.abs(plant.pressure - pressures) <= lsb / 2 + 1e-9)
+    mass = np.zeros((6, 6))
+    import mujoco
+    mujoco.mj_fullM(plant.mj, plant.data, mass)
+    torque_error = mass @ plant.data.qacc                 # the exact pressures give qacc = 0
+    shape = plant.muscles.linearize(plant.data.ten_length)[0]
+    bound = np.abs(model.muscle_jacobian(q0)).T @ (shape * lsb / 2)   # at q = 0, dofs = Euler
+    assert np.all(np.abs(torque_error) <= bound + 1e-12)
+    assert np.abs(torque_error).max() > 0                  # the D/A is really there
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.9])
+def test_force_model_and_its_scale(params, model, scale):
+    plant = Plant(params, PlantConfig(pma_force_scale=scale, **EXACT), 1000.0,
+                  initial_pressure_pa=np.linspace(1e5, 7e5, 10))
+    rng = np.random.default_rng(3)
+    for q in rng.uniform(-0.15, 0.15, size=(5, 6)):
+        plant.set_state(q)
+        expected = scale * model.muscle_force(plant.pressure, q)
+        assert np.allclose(plant.tension, expected, rtol=1e-10, atol=1e-9)
+        # what MuJoCo applies: the same pull on every tendon
+        assert np.allclose(-plant.data.actuator_force, expected, rtol=1e-10, atol=1e-9)
+        assert np.all(plant.data.actuator_force <= 0.0)
+
+
+def test_tension_is_affine_in_length_to_within_a_millinewton(params):
+    """MuJoCo re-linearizes the force every segment: compare with the exact law mid-motion."""
+    plant = Plant(params, PlantConfig(**EXACT), 1000.0, initial_pressure_pa=3e5)
+    plant.set_state(np.zeros(6), np.array([0.0, 1.0, 0.5, 0.3, -1.0, 1.0]))   # rad/s
+    for _ in range(20):
+        plant.step(None, 1)
+        exact = plant.muscles.tension(plant.pressure, plant.data.ten_length)
+        plant_force = -plant.data.actuator_force
+        mujoco_length = plant.data.ten_length.copy()
+        assert np.allclose(plant_force, plant.muscles.tension(plant.pressure, mujoco_length),
+                           atol=1e-3)
+        assert np.allclose(plant_force, exact, atol=1e-3)
+
+
+def test_mass_inertia_and_com_perturbations(params):
+    nominal = Plant(params, PlantConfig())
+    cfg = PlantConfig(mass_scale=1.15, inertia_scale=1.2, com_offset_m=(0.0, 0.0, 0.003))
+    plant = Plant(params, cfg)
+    for body in ("scapula", "humerus"):
+        a, b = nominal.mj.body(body), plant.mj.body(body)
+        assert b.mass[0] == pytest.approx(1.15 * a.mass[0])
+        assert np.allclose(b.inertia, 1.2 * a.inertia)
+        assert np.allclose(b.ipos, a.ipos + [0.0, 0.0, 0.003])
+
+
+def test_ground_truth_round_trip_and_end_point(params, model):
+    plant = Plant(params, PlantConfig())
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        q, qd = rng.uniform(-0.2, 0.2, 6), rng.uniform(-1, 1, 6)
+        plant.set_state(q, qd)
+        gq, gqd = plant.ground_truth()
+        assert np.allclose(gq, q, atol=1e-12) and np.allclose(gqd, qd, atol=1e-12)
+        assert np.allclose(plant.end_point(), model.end_point(q), atol=1e-12)
+
+
+def zero_gravity(params):
+    return dataclasses.replace(params, gravity_m_s2=np.zeros(3))
+
+
+SPIN = np.array([2.0, -2.0, 2.0, 3.0, -3.0, 3.0])     # Euler rates at q = 0 (rad/s)
+
+
+def coast(plant, steps, friction_power):
+    """Kinetic energy lost over a coast (vented muscles, no gravity) and the work the friction
+    law predicts, integrated with the trapezoid rule over every step."""
+    plant.set_state(np.zeros(6), SPIN)
+    ke0 = plant.kinetic_energy()
+    work = 0.0
+    for _ in range(steps):
+        w = plant.data.qvel.copy()
+        plant.step(None, 1)
+        work += 0.5 * (friction_power(w) + friction_power(plant.data.qvel)) * plant.dt
+    return ke0, ke0 - plant.kinetic_energy(), work
+
+
+def test_viscous_friction_dissipates_b_w_squared(params):
+    b = 0.05
+    plant = Plant(zero_gravity(params), PlantConfig(joint_viscous_friction=b), 1000.0, 0.0)
+    ke0, lost, work = coast(plant, 200, lambda w: b * w @ w)
+    assert lost > 0.1 * ke0                               # it does slow down noticeably
+    assert lost == pytest.approx(work, rel=0.02)
+    free = Plant(zero_gravity(params), PlantConfig(), 1000.0, 0.0)
+    ke0, lost, _ = coast(free, 200, lambda w: 0.0)
+    assert abs(lost) < 0.01 * ke0                         # no friction: energy is kept
+
+
+def test_coulomb_friction_dissipates_c_abs_w_while_sliding(params):
+    c = 0.02
+    cfg = PlantConfig(joint_coulomb_friction=c)
+    v0 = cfg.joint_coulomb_velocity_rad_s
+    plant = Plant(zero_gravity(params), cfg, 1000.0, 0.0)
+    ke0, lost, work = coast(plant, 200, lambda w: c * np.sum(w * np.tanh(w / v0)))
+    assert lost > 0.1 * ke0
+    assert lost == pytest.approx(work, rel=0.02)
+
+
+def test_coulomb_friction_holds_against_a_smaller_torque(params):
+    """Gravity (about 1 N m here) against 5 N m of friction: creeps at most v0 atanh(G/c)."""
+    held = Plant(params, PlantConfig(joint_coulomb_friction=5.0), 1000.0, 0.0)
+    held.step(None, 500)
+    fallen = Plant(params, PlantConfig(), 1000.0, 0.0)
+    fallen.step(None, 500)
+    assert np.abs(euler_angles(fallen)).max() > 0.3
+    assert np.abs(euler_angles(held)).max() < 0.01
+    assert np.abs(held.data.qvel).max() < 0.01
