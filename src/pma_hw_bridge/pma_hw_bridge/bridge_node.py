@@ -12,6 +12,7 @@ written to the valves, Pa) and /diagnostics. Services ~/emergency_stop, ~/reset,
 """
 
 import math
+import os
 import signal
 import sys
 import time
@@ -396,10 +397,9 @@ class BridgeNode(Node):
 
 
 def main(args=None) -> int:
-    # A closed terminal (SIGHUP) ends the node the same way as SIGINT: through on_shutdown.
-    def _hangup(signum, frame):
-        raise KeyboardInterrupt
-    signal.signal(signal.SIGHUP, _hangup)
+    # A closed terminal (SIGHUP) ends the node like SIGTERM: main_for's handler only sets a flag,
+    # so no write is interrupted half-way, and on_shutdown writes the safe state.
+    signal.signal(signal.SIGHUP, lambda signum, frame: os.kill(os.getpid(), signal.SIGTERM))
     try:
         return main_for(BridgeNode, args)
     except (CalibrationError, ParameterError, BackendError, ValueError, KeyError,

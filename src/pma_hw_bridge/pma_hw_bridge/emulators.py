@@ -10,10 +10,9 @@ import os
 import pty
 import socket
 import threading
+import time
 import tty
-from typing import Dict, List, Optional
-
-import numpy as np
+from typing import List, Optional
 
 
 def make_fake_iio(root: str, n_out: int = 10, n_in: int = 10, out_scale_mv: float = 0.152587890625,
@@ -52,8 +51,15 @@ def make_fake_iio(root: str, n_out: int = 10, n_in: int = 10, out_scale_mv: floa
 
 
 def read_iio(root: str, name: str) -> str:
-    with open(os.path.join(root, name), encoding="ascii") as f:
-        return f.read().strip()
+    """A fake attribute's value; a reader in another process can catch the moment between the
+    writer's truncate and write (real sysfs has no such moment), so an empty read is retried."""
+    deadline = time.monotonic() + 1.0
+    while True:
+        with open(os.path.join(root, name), encoding="ascii") as f:
+            text = f.read().strip()
+        if text or time.monotonic() > deadline:
+            return text
+        time.sleep(0.0005)
 
 
 def write_iio(root: str, name: str, value) -> None:
@@ -141,10 +147,3 @@ class PtySensor:
                 os.close(fd)
             except OSError:
                 pass
-
-
-def fake_feedback_counts(pressures, volts_per_pa: float = 1e-5, counts_per_volt: float = 1000.0
-                         ) -> Dict[int, int]:
-    """Register values a VPPM module would show for pressures (default calibration)."""
-    return {i: int(round(p * volts_per_pa * counts_per_volt)) for i, p in
-            enumerate(np.asarray(pressures, dtype=float))}

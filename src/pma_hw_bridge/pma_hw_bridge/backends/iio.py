@@ -162,35 +162,67 @@ class IioBackend(Backend):
         except OSError as exc:
             raise BackendError(f"IIO write {path}: {exc}") from None
 
+    def _fds(self, paths, flags):
+        """Open once, write/read many times: re-opening costs up to milliseconds on a disk
+        (the fake trees of tests), nothing on sysfs either way."""
+        if not hasattr(self, "_fd_cache"):
+            self._fd_cache = {}
+        out = []
+        for p in paths:
+            key = (p, flags)
+            if key not in self._fd_cache:
+                try:
+                    self._fd_cache[key] = os.open(p, flags)
+                except OSError as exc:
+                    raise BackendError(f"IIO open {p}: {exc}") from None
+            out.append(self._fd_cache[key])
+        return out
+
     def write_volts(self, volts) -> None:
         raw = self.raw_codes(volts)
-        for path, r in zip(self._raw_paths, raw):
-            self._write(path, f"{int(r)}\n")
+        fds = self._fds(self._raw_paths, os.O_WRONLY)
+        for path, fd, r in zip(self._raw_paths, fds, raw):
+            try:
+                # Truncate + write at 0 = `echo r > out_voltageN_raw` (sysfs accepts both).
+                os.ftruncate(fd, 0)
+                os.pwrite(fd, b"%d\n" % int(r), 0)
+            except OSError as exc:
+                raise BackendError(f"IIO write {path}: {exc}") from None
         self._last_raw = raw
         self.writes += 1
         # Power the outputs up only once they hold a value the caller chose (the safe state).
         while self._powerdown:
             self._write(self._powerdown.pop(), "0")
 
+    def _read_ints(self, paths):
+        vals = []
+        for path, fd in zip(paths, self._fds(paths, os.O_RDONLY)):
+            try:
+                vals.append(int(os.pread(fd, 64, 0).decode("ascii").strip()))
+            except (OSError, ValueError) as exc:
+                raise BackendError(f"IIO read {path}: {exc}") from None
+        return vals
+
     def readback_volts(self) -> np.ndarray:
-        try:
-            raw = [int(_read(p)) for p in self._raw_paths]
-        except (OSError, ValueError) as exc:
-            raise BackendError(f"IIO read back: {exc}") from None
-        return self._to_volts(raw)
+        return self._to_volts(self._read_ints(self._raw_paths))
 
     def read_feedback_volts(self) -> Optional[np.ndarray]:
         if self._inputs is None:
             return None
         out = np.full(len(self.cal.valves), np.nan)
         gain = self.cal.iio.input_gain
-        for i, path, scale, offset in self._inputs:
-            try:
-                raw = int(_read(path))
-            except (OSError, ValueError) as exc:
-                raise BackendError(f"IIO read {path}: {exc}") from None
+        raws = self._read_ints([path for _, path, _, _ in self._inputs])
+        for (i, _, scale, offset), raw in zip(self._inputs, raws):
             out[i] = (raw + offset) * scale / 1000.0 / gain
         return out
+
+    def close(self) -> None:
+        for fd in getattr(self, "_fd_cache", {}).values():
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        self._fd_cache = {}
 
     def describe(self) -> str:
         return f"iio {self.device}" + (f" (feedback {self.fb_device})"

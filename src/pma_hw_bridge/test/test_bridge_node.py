@@ -1,0 +1,261 @@
+"""The bridge node in-process with emulated devices: DAC values, clamping, watchdog, services,
+serial gyroscopes on pseudo-terminals, external IMU topics, Modbus feedback."""
+
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from sensor_msgs.msg import Imu
+
+from pma_description.rotations import euler_xyz_to_matrix, imus_from_joint_states, matrix_to_quat
+from pma_description.testing import isolate_this_process
+from pma_hw_bridge import ahrs
+from pma_hw_bridge.emulators import ModbusServer, PtySensor, make_fake_iio, read_iio
+from pma_hw_bridge.safety import State
+from rig import Rig, raw_codes, wait_connected
+
+TIMEOUT = 0.1
+
+
+@pytest.fixture(scope="module", autouse=True)
+def ros():
+    isolate_this_process()
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+@pytest.fixture
+def iio(tmp_path):
+    return make_fake_iio(str(tmp_path / "iio:device0"))
+
+
+def dac(root):
+    return [int(read_iio(root, f"out_voltage{i}_raw")) for i in range(10)]
+
+
+@pytest.fixture
+def rig_iio(iio):
+    rig = Rig(backend="iio", iio_device_path=iio, imu_source="none",
+              command_timeout_s=TIMEOUT, safe_state="hold_pretension", pretension_pa=[5.0e4])
+    rig.iio = iio
+    wait_connected(rig)
+    yield rig
+    rig.close()
+
+
+def test_starts_in_the_safe_state(rig_iio):
+    p_max = rig_iio.bridge.p_max
+    assert dac(rig_iio.iio) == raw_codes(np.full(10, 5.0e4), p_max)
+    assert rig_iio.sup.state == State.WAITING
+
+
+def test_commands_reach_the_dac_exactly_and_clamped(rig_iio):
+    rig = rig_iio
+    p_max = rig.bridge.p_max
+    target = p_max * np.linspace(0.05, 0.95, 10)
+    target[3] = 5.0e6            # far above any muscle's limit
+    target[7] = -2.0e5           # below zero
+    rig.spin(0.5, every=lambda: rig.command(target))   # 0.5 s: the slew limit has converged
+    assert rig.sup.state == State.RUNNING
+    assert dac(rig.iio) == raw_codes(target, p_max)
+    applied = np.array(rig.got["bridge/applied_pressure"][-1].effort)
+    assert np.all(applied <= p_max) and applied[3] <= p_max[3] and applied[7] == 0.0
+    assert int(rig.bridge.out.sup.clamped) > 0
+
+
+def test_bad_commands_are_rejected_and_counted(rig_iio):
+    rig = rig_iio
+    good = rig.bridge.p_max * 0.3
+    rig.spin(0.4, every=lambda: rig.command(good))
+    before = dac(rig.iio)
+    bad = [(list(good[:-1] ) + [float("nan")], None),                 # NaN
+           (list(good), rig.names[:-1] + ["pma_11"]),                  # unknown name
+           (list(good[:5]), rig.names[:5]),                            # missing names
+           (list(good) + [1.0], None)]                                 # wrong size
+    for p, names in bad:
+        rig.command(p, names)
+        rig.command(good)                                              # keep the watchdog fed
+        rig.spin(0.02)
+    assert dac(rig.iio) == before
+    assert rig.bridge.commands_rejected == 4
+    rig.spin(1.2, every=lambda: rig.command(good))
+    assert rig.diag_value("commands_rejected") == "4"
+
+
+def test_watchdog_fires_within_its_timeout(rig_iio):
+    rig = rig_iio
+    p = rig.bridge.p_max * 0.6
+    rig.spin(0.4, every=lambda: rig.command(p))
+    assert rig.sup.state == State.RUNNING and dac(rig.iio) == raw_codes(p, rig.bridge.p_max)
+    assert rig.spin(1.0, until=lambda: rig.sup.state == State.SAFE)
+    trip = rig.sup.transitions[-1]
+    delay = trip.time_s - (rig.sup._t_cmd)
+    assert TIMEOUT <= delay <= TIMEOUT + 0.02, delay
+    assert "command timeout" in trip.reason
+    assert dac(rig.iio) == raw_codes(np.full(10, 5.0e4), rig.bridge.p_max)
+    # Diagnostics announced it; and commands coming back resume, ramping from the safe state.
+    assert rig.spin(0.5, until=lambda: any("command timeout" in s.message for a in rig.got["diag"]
+                                           for s in a.status))
+    rig.spin(0.4, every=lambda: rig.command(p))
+    assert rig.sup.state == State.RUNNING and dac(rig.iio) == raw_codes(p, rig.bridge.p_max)
+
+
+def test_emergency_stop_and_reset(rig_iio):
+    rig = rig_iio
+    p = rig.bridge.p_max * 0.5
+    rig.spin(0.3, every=lambda: rig.command(p))
+    res = rig.call("emergency_stop")
+    assert res.success and "vented" in res.message
+    assert dac(rig.iio) == [0] * 10                 # vents, although safe_state holds pretension
+    rig.spin(0.3, every=lambda: rig.command(p))     # commands do not leave ESTOP
+    assert rig.sup.state == State.ESTOP and dac(rig.iio) == [0] * 10
+    res = rig.call("reset")
+    assert res.success and "ESTOP" in res.message
+    rig.spin(0.4, every=lambda: rig.command(p))
+    assert rig.sup.state == State.RUNNING and dac(rig.iio) == raw_codes(p, rig.bridge.p_max)
+    states = [tr.new for tr in rig.sup.transitions]
+    assert states[-3:] == [State.ESTOP, State.WAITING, State.RUNNING]
+    messages = [s.message for a in rig.got["diag"] for s in a.status]
+    assert any(m.startswith("ESTOP") for m in messages)
+
+
+def test_modbus_registers_and_pressure_feedback(model):
+    server = ModbusServer(unit=2)
+    try:
+        rig = Rig(backend="modbus", modbus_port=server.port, modbus_unit=2, imu_source="none")
+        wait_connected(rig)
+        p = model.p_max * np.linspace(0.1, 0.9, 10)
+        server.set_input(0, [round(x / 100.0) for x in p[::-1]])      # 1 count = 100 Pa
+        rig.spin(0.5, every=lambda: rig.command(p))
+        assert server.holding(0, 10) == [int(round(x / 100.0)) for x in p]
+        fb = rig.got["pma/pressure"][-1]
+        assert list(fb.name) == rig.names
+        np.testing.assert_allclose(fb.effort, p[::-1], atol=50.0)
+        rig.close()
+    finally:
+        server.stop()
+
+
+# ------------------------------------------------------------------------------- gyroscopes
+class TwoSensors:
+    """Two WitMotion sensors on pseudo-terminals, streaming the attitude of joint states q."""
+
+    def __init__(self, z_s=np.eye(3), z_h=np.eye(3), m_s=np.eye(3), m_h=np.eye(3)):
+        self.ptys = PtySensor(), PtySensor()
+        self.z, self.m = (z_s, z_h), (m_s, m_h)
+        self.q, self.qd = np.zeros(6), np.zeros(6)
+        self.corrupt = False
+
+    def send(self):
+        r1, w1, r2, w2 = imus_from_joint_states(self.q, self.qd)
+        for pty, z, m, r, w in zip(self.ptys, self.z, self.m, (r1, r2), (w1, w2)):
+            data = bytearray(ahrs.frames_for(z @ r @ m, m.T @ w))
+            if self.corrupt:
+                for k in range(10, len(data), 11):
+                    data[k] ^= 0xFF            # every checksum wrong
+            pty.send(bytes(data))
+
+    def close(self):
+        for p in self.ptys:
+            p.close()
+
+
+def test_serial_gyroscopes_to_joint_states(model, rng):
+    sensors = TwoSensors()
+    rig = Rig(imu_source="serial", scapula_serial_port=sensors.ptys[0].port,
+              humerus_serial_port=sensors.ptys[1].port, imu_timeout_s=0.1)
+    try:
+        lim = model.params.joint_limit_rad
+        sensors.q, sensors.qd = rng.uniform(-lim, lim, 6), rng.uniform(-0.5, 0.5, 6)
+        assert rig.spin(3.0, every=sensors.send, until=lambda: len(rig.got["joint_states"]) > 5)
+        js = rig.got["joint_states"][-1]
+        assert list(js.name) == list(model.joint_names)
+        np.testing.assert_allclose(js.position, sensors.q, atol=3e-4)
+        np.testing.assert_allclose(js.velocity, sensors.qd, atol=5e-3)
+        imu = rig.got["imu/humerus"][-1]
+        assert imu.header.frame_id == "humerus"
+        r1, w1, r2, w2 = imus_from_joint_states(sensors.q, sensors.qd)
+        q = matrix_to_quat(r2)
+        got = np.array([imu.orientation.w, imu.orientation.x, imu.orientation.y,
+                        imu.orientation.z])
+        assert min(np.abs(got - q).max(), np.abs(got + q).max()) < 3e-4
+
+        # Valves follow commands while the gyroscopes are good ...
+        p = model.p_max * 0.4
+        rig.spin(0.4, every=lambda: (sensors.send(), rig.command(p)))
+        assert rig.sup.state == State.RUNNING
+        # ... and a corrupted stream (every checksum wrong) is the safe state within the timeout.
+        sensors.corrupt = True
+        t0 = time.monotonic()
+        assert rig.spin(1.0, every=lambda: (sensors.send(), rig.command(p)),
+                        until=lambda: rig.sup.state == State.SAFE)
+        assert time.monotonic() - t0 < 0.1 + 0.05
+        assert "imu" in rig.sup.reason and "stale or corrupt" in rig.sup.reason
+        assert rig.bridge.serial["humerus"].parser.checksum_errors > 0
+        assert np.all(rig.bridge.out.written == 0)          # default safe state: vent
+        sensors.corrupt = False
+        rig.spin(0.4, every=lambda: (sensors.send(), rig.command(p)))
+        assert rig.sup.state == State.RUNNING
+    finally:
+        rig.close()
+        sensors.close()
+
+
+def test_mounting_and_zero_service(model, rng):
+    m_s, m_h = rng.uniform(-0.6, 0.6, 3), rng.uniform(-0.6, 0.6, 3)
+    sensors = TwoSensors(z_s=euler_xyz_to_matrix([0.0, 0.0, 1.2]),     # yaw at power-up
+                         z_h=euler_xyz_to_matrix([0.1, -0.1, -0.7]),
+                         m_s=euler_xyz_to_matrix(m_s), m_h=euler_xyz_to_matrix(m_h))
+    rig = Rig(imu_source="serial", scapula_serial_port=sensors.ptys[0].port,
+              humerus_serial_port=sensors.ptys[1].port,
+              scapula_mounting_euler_xyz=list(m_s), humerus_mounting_euler_xyz=list(m_h))
+    try:
+        assert rig.spin(3.0, every=sensors.send, until=lambda: len(rig.got["joint_states"]) > 3)
+        assert np.abs(rig.got["joint_states"][-1].position).max() > 0.05   # not zeroed yet
+        res = rig.call("zero_imus")
+        assert res.success, res.message
+        lim = model.params.joint_limit_rad
+        sensors.q = rng.uniform(-lim, lim, 6)
+        n = len(rig.got["joint_states"])
+        rig.spin(0.3, every=sensors.send)
+        assert len(rig.got["joint_states"]) > n
+        np.testing.assert_allclose(rig.got["joint_states"][-1].position, sensors.q, atol=5e-4)
+    finally:
+        rig.close()
+        sensors.close()
+
+
+def imu_msg(r, w, stamp):
+    m = Imu()
+    m.header.stamp = stamp
+    qw, qx, qy, qz = matrix_to_quat(r)
+    m.orientation.w, m.orientation.x, m.orientation.y, m.orientation.z = qw, qx, qy, qz
+    m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = (float(x) for x in w)
+    return m
+
+
+def test_external_imu_topics(model, rng):
+    rig = Rig(imu_source="topics", scapula_imu_topic="drv/scapula/imu",
+              humerus_imu_topic="drv/humerus/imu")
+    pubs = [rig.peer.create_publisher(Imu, f"drv/{s}/imu", 10) for s in ("scapula", "humerus")]
+    try:
+        lim = model.params.joint_limit_rad
+        q, qd = rng.uniform(-lim, lim, 6), rng.uniform(-0.5, 0.5, 6)
+        r1, w1, r2, w2 = imus_from_joint_states(q, qd)
+
+        def send():
+            stamp = rig.peer.get_clock().now().to_msg()
+            pubs[0].publish(imu_msg(r1, w1, stamp))
+            pubs[1].publish(imu_msg(r2, w2, stamp))
+        assert rig.spin(3.0, every=send, until=lambda: len(rig.got["joint_states"]) > 3)
+        np.testing.assert_allclose(rig.got["joint_states"][-1].position, q, atol=1e-9)
+        np.testing.assert_allclose(rig.got["joint_states"][-1].velocity, qd, atol=1e-9)
+        hostile = imu_msg(r1, w1, rig.peer.get_clock().now().to_msg())
+        hostile.orientation.x = float("nan")
+        pubs[0].publish(hostile)
+        rig.spin(0.2)
+        assert rig.bridge.trackers["scapula"].rejected == 1
+    finally:
+        rig.close()

@@ -1,0 +1,123 @@
+"""The bridge as its own process: the safe state on SIGTERM / SIGINT / SIGHUP, written before
+exit; clear errors at start. The node runs through main_for exactly as `ros2 run` starts it."""
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from sensor_msgs.msg import JointState
+
+from pma_description.params import load_params
+from pma_description.ros_common import STATE_QOS, joint_state_msg
+from pma_description.testing import ros_test_env
+from pma_hw_bridge.emulators import make_fake_iio, read_iio
+from rig import raw_codes
+
+PRETENSION = 6.0e4
+
+
+def start(env, *params):
+    args = [sys.executable, "-m", "pma_hw_bridge.bridge_node", "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+
+
+class Output:
+    """Collects a process's output lines in a thread (so the test can wait for one)."""
+
+    def __init__(self, proc):
+        self.lines = []
+        self._t = threading.Thread(target=lambda: self.lines.extend(iter(proc.stdout.readline,
+                                                                          "")), daemon=True)
+        self._t.start()
+
+    def wait_for(self, text, timeout):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if any(text in line for line in list(self.lines)):
+                return True
+            time.sleep(0.01)
+        return False
+
+    def text(self):
+        self._t.join(5.0)
+        return "".join(self.lines)
+
+
+def dac(root):
+    return [int(read_iio(root, f"out_voltage{i}_raw")) for i in range(10)]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
+def test_safe_state_written_on_signal(tmp_path, sig):
+    env = ros_test_env()
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    root = make_fake_iio(str(tmp_path / "iio"))
+    p_max = load_params().p_max_pa
+    names = load_params().muscle_names
+    proc = start(env, "backend:=iio", f"iio_device_path:={root}", "imu_source:=none",
+                 "safe_state:=hold_pretension", f"pretension_pa:=[{PRETENSION}]",
+                 "command_timeout_s:=1.0")
+    output = Output(proc)
+    # Join the graph once the bridge is up: both participants then announce to each other at
+    # once (starting both together made discovery take up to seconds).
+    assert output.wait_for("bridge up", 20.0), output.text()
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
+    node = rclpy.create_node("sigterm_test_peer", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    pub = node.create_publisher(JointState, "pma/pressure_command", STATE_QOS)
+    target = p_max * 0.7
+    safe = raw_codes(np.full(10, PRETENSION), p_max)
+    try:
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline and dac(root) != raw_codes(target, p_max):
+            pub.publish(joint_state_msg(names, node.get_clock().now().to_msg(), effort=target))
+            ex.spin_once(timeout_sec=0.01)
+            assert proc.poll() is None, output.text()
+        assert dac(root) == raw_codes(target, p_max), "the bridge never followed the commands"
+        proc.send_signal(sig)
+        t0 = time.monotonic()
+        while proc.poll() is None and time.monotonic() - t0 < 10.0:   # commands keep coming
+            pub.publish(joint_state_msg(names, node.get_clock().now().to_msg(), effort=target))
+            ex.spin_once(timeout_sec=0.01)
+        proc.wait(timeout=10.0)
+        out = output.text()
+        assert proc.returncode == 0, out
+        assert time.monotonic() - t0 < 3.0
+        assert dac(root) == safe, out
+        assert "safe state hold_pretension" in out and "written and read back" in out
+        assert "-> SHUTDOWN" in out
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+
+
+@pytest.mark.parametrize("params, words", [
+    (["calibration_file:=/nonexistent/valves.yaml"], ["cannot start", "/nonexistent/valves.yaml"]),
+    (["backend:=iio", "iio_device_path:=/nonexistent/iio:device9"], ["cannot start",
+                                                                     "iio:device9"]),
+    (["backend:=modbus", "modbus_port:=1"], ["cannot start", "Modbus TCP 127.0.0.1:1"]),
+    (["backend:=spi"], ["cannot start", "backend", "spi"]),
+])
+def test_start_errors_are_clear(params, words):
+    proc = start(ros_test_env(), *params)
+    out = proc.communicate(timeout=30.0)[0]
+    assert proc.returncode == 2, out
+    for w in words:
+        assert w in out, out
+    assert "Traceback" not in out
