@@ -12,11 +12,13 @@ WAITING, RUNNING, FINISHED = "waiting", "running", "finished"
 
 class Lockstep:
     def __init__(self, period_ns: int, resend_s: float, max_time_ns: int = 0,
-                 wait_subscribers: int = 1):
+                 wait_subscribers: int = 1, settle_s: float = 0.0):
         self.period_ns = int(period_ns)
         self.resend_s = float(resend_s)
         self.max_time_ns = int(max_time_ns)
         self.wait_subscribers = int(wait_subscribers)
+        self.settle_s = float(settle_s)
+        self._ready_since = None
         self.state = WAITING
         self.state_time_ns = None      # stamp of the last published state
         self._last_publish_wall = None
@@ -24,10 +26,17 @@ class Lockstep:
         self.resends = 0
         self.steps = 0
 
-    def ready(self, command_publishers: int, state_subscribers: int) -> bool:
-        """While waiting: True once the graph is there (then publish t = 0 and call published)."""
-        return (self.state == WAITING and command_publishers >= 1
-                and state_subscribers >= self.wait_subscribers)
+    def ready(self, command_publishers: int, state_subscribers: int, wall_s: float = 0.0) -> bool:
+        """While waiting: True once the graph has been there for settle_s (then publish t = 0
+        and call published). The settle time lets a subscriber's other topics match too, so
+        that a recorder sees the first state on every topic."""
+        if not (self.state == WAITING and command_publishers >= 1
+                and state_subscribers >= self.wait_subscribers):
+            self._ready_since = None
+            return False
+        if self._ready_since is None:
+            self._ready_since = wall_s
+        return wall_s - self._ready_since >= self.settle_s
 
     def published(self, t_ns: int, wall_s: float) -> None:
         """The state for time t_ns has been published."""

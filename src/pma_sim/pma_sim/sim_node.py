@@ -35,6 +35,7 @@ from .plant_file import PlantFileError, default_plant_path, load_plant
 NODE_NAME = "mujoco_sim"
 EXIT_LINGER_S = 0.5        # keep the last messages flowing before the process exits
 POLL_PERIOD_S = 0.02       # lockstep: graph checks and resends
+LOCKSTEP_SETTLE_S = 0.25   # lockstep: the graph must stay ready this long before t = 0
 
 SPECS = [
     ParamSpec("plant_file", "Plant YAML (how the rig differs from the nominal model); "
@@ -133,7 +134,7 @@ class MujocoSim(Node):
         if self.lockstep_mode:
             self.lockstep = Lockstep(self.period_steps * self.plant.dt_ns,
                                      get("lockstep_resend_s"), self.max_time_ns,
-                                     get("lockstep_wait_subscribers"))
+                                     get("lockstep_wait_subscribers"), LOCKSTEP_SETTLE_S)
             self.create_timer(POLL_PERIOD_S, self._lockstep_poll, clock=steady)
         else:
             self.lockstep = None
@@ -215,7 +216,7 @@ class MujocoSim(Node):
         ls = self.lockstep
         if ls.state == WAITING:
             if ls.ready(self.count_publishers("pma/pressure_command"),
-                        self.count_subscribers("joint_states")):
+                        self.count_subscribers("joint_states"), time.monotonic()):
                 self.get_logger().info("lockstep: graph ready, publishing t = 0")
                 self._publish_state()
                 self._after_lockstep_publish()

@@ -60,3 +60,12 @@ def test_pacer_follows_the_wall_clock_and_drops_stalls():
     assert pacer.steps_due(6_003_000_000, 3) == 50         # 1 s stall: 50 ms caught up
     assert pacer.stalls == 1 and pacer.dropped_steps == 1000 - 50
     assert pacer.steps_due(6_004_000_000, 53) == 1         # then real time again
+
+
+def test_the_graph_must_stay_ready_for_the_settle_time():
+    ls = Lockstep(P, resend_s=1.0, settle_s=0.25)
+    assert not ls.ready(1, 1, 10.0)
+    assert not ls.ready(1, 1, 10.2)
+    assert not ls.ready(1, 0, 10.3)           # a subscriber left: start over
+    assert not ls.ready(1, 1, 10.4)
+    assert ls.ready(1, 1, 10.66)

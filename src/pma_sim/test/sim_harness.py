@@ -1,0 +1,106 @@
+"""Drive a mujoco_sim subprocess from the test process: record its topics, send commands."""
+
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from visualization_msgs.msg import MarkerArray
+
+MUSCLES = [f"pma_{i}" for i in range(1, 11)]
+DATA_TOPICS = {"/clock": Clock, "joint_states": JointState, "imu/scapula": Imu,
+               "imu/humerus": Imu, "pma/pressure": JointState,
+               "sim/ground_truth/joint_states": JointState,
+               "sim/ground_truth/end_point": PointStamped, "pma/markers": MarkerArray}
+RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                        reliability=ReliabilityPolicy.RELIABLE)
+
+
+def ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def start_sim(params: dict, stderr_path=None) -> subprocess.Popen:
+    args = [sys.executable, "-m", "pma_sim.sim_node", "--ros-args"]
+    for k, v in params.items():
+        args += ["-p", f"{k}:={v}"]
+    err = open(stderr_path, "w") if stderr_path else subprocess.DEVNULL
+    return subprocess.Popen(args, env=dict(os.environ), stdout=subprocess.DEVNULL, stderr=err)
+
+
+def stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+class Harness:
+    """Subscribes every data topic (keeping messages and their serialized bytes) and
+    publishes pma/pressure_command. With `answer`, replies to each joint_states like a
+    lockstep controller: answer(q, qd) -> pressures, stamped with the state's stamp."""
+
+    def __init__(self, name: str, answer=None):
+        self.node = rclpy.create_node(name)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.answer = answer
+        self.msgs = {t: [] for t in DATA_TOPICS}
+        self.arrivals = {t: [] for t in DATA_TOPICS}    # wall (monotonic) receive times
+        self.diagnostics = []
+        for topic, typ in DATA_TOPICS.items():
+            self.node.create_subscription(typ, topic, self._recorder(topic), RECORD_QOS)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics",
+                                      self.diagnostics.append, 10)
+        self.pub = self.node.create_publisher(JointState, "pma/pressure_command", RECORD_QOS)
+
+    def _recorder(self, topic):
+        def cb(msg):
+            self.msgs[topic].append(msg)
+            self.arrivals[topic].append(time.monotonic())
+            if topic == "joint_states" and self.answer is not None:
+                p = self.answer(np.array(msg.position), np.array(msg.velocity))
+                self.send(p, stamp=msg.header.stamp)
+        return cb
+
+    def send(self, efforts, names=MUSCLES, stamp=None):
+        msg = JointState()
+        if stamp is not None:
+            msg.header.stamp = stamp
+        msg.name = list(names)
+        msg.effort = [float(x) for x in efforts]
+        self.pub.publish(msg)
+
+    def spin_until(self, cond, timeout_s: float) -> bool:
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+            if cond():
+                return True
+        return False
+
+    def spin_for(self, seconds: float) -> None:
+        self.spin_until(lambda: False, seconds)
+
+    def diag_values(self) -> dict:
+        """The latest /diagnostics values of the simulator, as strings by key."""
+        for arr in reversed(self.diagnostics):
+            for st in arr.status:
+                if st.hardware_id == "mujoco_sim":
+                    return {kv.key: kv.value for kv in st.values}
+        return {}
+
+    def close(self):
+        self.executor.remove_node(self.node)
+        self.node.destroy_node()
