@@ -22,6 +22,8 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
+            'planner = pma_planner.planner_node:main',
+            'pma-plan = pma_planner.cli:main',
         ],
     },
 )

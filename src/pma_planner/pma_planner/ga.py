@@ -1,0 +1,169 @@
+"""Genetic-algorithm inverse kinematics, sample by sample (paper Sec. 2.3, Eq. 9-12).
+
+For the target p_d(t_k): decision variables x = q (Eq. 9), fitness 0.9 f1 + 0.1 f2 with
+f1 = |p_d - p(x)|_1 (Eq. 10) in mm and f2 = |x - q_(k-1)|_1 (Eq. 11) in degrees, the units of
+the paper's figures. The units are not cosmetic: in SI units the smoothness term outweighs the
+circle's 15 mm x offset at the straight-arm home pose (shortening the arm by bending costs about
+1 rad of joint change, and 0.1 * 1 rad > 0.9 * 0.011 m), so the fitness optimum would not track.
+Bounds are the joint limits (children are clipped into the box); the muscle working range is a
+constraint handled by Deb's feasibility rules (a feasible candidate always ranks before an
+infeasible one, infeasible ones rank by their summed range excess).
+
+A real-coded GA, vectorized over the population with numpy (one batched kinematics call per
+generation, component-major arrays): elitism, binary tournament selection, BLX-0.5 crossover for
+the crossover fraction of the children and Gaussian mutation for the rest, the mutation scale
+adapted by the 1/5 success rule. Each sample is warm-started from the previous solution (the
+population is that solution, its linear extrapolation, and a cloud around the extrapolation
+whose spread matches the extrapolation's end-point error). It stops at the generation limit or,
+as MATLAB's ga does, when the best fitness improved by less than `function_tolerance` over
+`stall_generations`. A sample left with a residual above `restart_tolerance_m` is re-run from a
+cloud over the whole joint box (at most `restarts` times): the straight-arm home pose is a
+kinematic singularity, and the first sample of a circle from it is a global search.
+One numpy Generator seeded once per path makes a whole plan deterministic.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .kinematics import BatchKinematics
+
+W_POSITION, W_SMOOTH = 0.9, 0.1     # Eq. 12
+_PER_M, _PER_RAD = 1e3, 180.0 / np.pi   # fitness units: mm and degrees
+_INFEASIBLE = 1e9                   # rank offset of infeasible candidates
+
+
+@dataclass(frozen=True)
+class GAOptions:
+    population: int = 100           # the paper: 100
+    generations: int = 241          # generation limit (the paper ran 241)
+    stall_generations: int = 25
+    function_tolerance: float = 1e-4    # fitness units (mm / deg)
+    elite_fraction: float = 0.05    # MATLAB ga's default elite count, 5 % of the population
+    crossover_fraction: float = 0.8  # MATLAB ga's default
+    blx_alpha: float = 0.5
+    restarts: int = 3
+    restart_tolerance_m: float = 1e-4
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.population < 4:
+            raise ValueError(f"GA population must be at least 4, got {self.population}")
+        if self.generations < 1:
+            raise ValueError(f"GA generation limit must be at least 1, got {self.generations}")
+        if self.stall_generations < 1:
+            raise ValueError(f"GA stall generations must be at least 1, got "
+                             f"{self.stall_generations}")
+
+
+@dataclass
+class GAStats:
+    generations: np.ndarray         # generations run per sample (all restarts)
+    restarts: np.ndarray            # restarts per sample
+    evaluations: int
+
+
+class GeneticIK:
+    """Sample-by-sample GA inverse kinematics of the end point."""
+
+    def __init__(self, kin: BatchKinematics, options: GAOptions):
+        self.kin = kin
+        self.opt = options
+        self.limit = kin.joint_limit
+        # joint change per metre of end-point motion, to size the warm-start cloud
+        self._rad_per_m = 1.0 / np.linalg.norm(kin.hinge2 + kin.tip)
+        self._w1 = W_POSITION * _PER_M
+        self._w2 = W_SMOOTH * _PER_RAD
+
+    def evaluate(self, pop: np.ndarray, target: np.ndarray, q_prev: np.ndarray):
+        """Rank keys (lower is better) of a component-major population (6, N)."""
+        r = self.kin.rotations_cm(pop)
+        f1 = np.add.reduce(np.abs(self.kin.end_points_cm(r) - target[:, None]), axis=0)
+        f2 = np.add.reduce(np.abs(pop - q_prev[:, None]), axis=0)
+        fit = self._w1 * f1 + self._w2 * f2
+        viol = np.add.reduce(self.kin.muscle_excess_cm(self.kin.contractions_cm(r)), axis=0)
+        return np.where(viol > 0.0, _INFEASIBLE + viol, fit)
+
+    def _run(self, pop, target, q_prev, sigma, rng):
+        """Evolve a (6, N) population; returns (best x, its key, generations run)."""
+        o, lim = self.opt, self.limit
+        n = pop.shape[1]
+        n_elite = max(1, int(round(o.elite_fraction * n)))
+        n_child = n - n_elite
+        n_cross = int(round(o.crossover_fraction * n_child))
+        np.clip(pop, -lim, lim, out=pop)
+        key = self.evaluate(pop, target, q_prev)
+        history = [key.min()]
+        gen = 0
+        for gen in range(1, o.generations + 1):
+            order = np.argsort(key)
+            pop, best_before = pop[:, order], key[order[0]]
+            # binary tournaments on the sorted population: the lower index wins
+            pick = (rng.random((2, 2, n_child)) * n).astype(np.intp).min(axis=1)
+            pa = pop[:, pick[0]]
+            u = rng.random((6, n_cross)) * (1.0 + 2.0 * o.blx_alpha) - o.blx_alpha
+            cross = pa[:, :n_cross] + u * (pop[:, pick[1, :n_cross]] - pa[:, :n_cross])
+            mut = pa[:, n_cross:] + sigma * rng.standard_normal((6, n_child - n_cross))
+            pop = np.concatenate([pop[:, :n_elite], cross, mut], axis=1)
+            np.clip(pop, -lim, lim, out=pop)
+            key = self.evaluate(pop, target, q_prev)
+            best = key.min()
+            sigma = min(max(sigma * (1.5 if best < best_before else 0.82), 1e-9), lim)  # 1/5 rule
+            history.append(best)
+            if gen >= o.stall_generations and \
+                    history[-1 - o.stall_generations] - best <= o.function_tolerance:
+                break
+        i = int(np.argmin(key))
+        return pop[:, i].copy(), key[i], gen
+
+    def _warm(self, target, q_prev, centre, rng):
+        """A run from a cloud around `centre` whose spread matches its end-point error."""
+        err = np.linalg.norm(self.kin.end_points(centre[None])[0] - target)
+        sigma = max(err * self._rad_per_m, 1e-5)
+        pop = centre[:, None] + sigma * rng.standard_normal((6, self.opt.population))
+        pop[:, 0], pop[:, 1] = q_prev, centre
+        return self._run(pop, target, q_prev, sigma, rng)
+
+    def residual(self, x, target) -> float:
+        return float(np.linalg.norm(self.kin.end_points(x[None])[0] - target))
+
+    def solve(self, target, q_prev, q_pred, rng: np.random.Generator):
+        """Best x for one target, warm-started from q_prev and its extrapolation q_pred.
+        Returns (x, generations run, restarts)."""
+        o, lim = self.opt, self.limit
+        x, key, gens = self._warm(target, q_prev, q_pred, rng)
+        restarts = 0
+        while restarts < o.restarts and self.residual(x, target) > o.restart_tolerance_m:
+            restarts += 1
+            # an independent population over the whole box (seeding it with x would pull it
+            # back into the basin x is stuck in), then a warm run to polish its best
+            pop = rng.uniform(-lim, lim, size=(6, o.population))
+            x2, key2, g = self._run(pop, target, q_prev, lim / 4.0, rng)
+            x3, key3, g3 = self._warm(target, q_prev, x2, rng)
+            gens += g + g3
+            for xi, ki in ((x2, key2), (x3, key3)):
+                if ki < key:
+                    x, key = xi, ki
+        return x, gens, restarts
+
+    def solve_path(self, targets: np.ndarray, q_start: np.ndarray, fail_tolerance_m=None):
+        """Solutions (N, 6) for the targets (N, 3) in time order; q_start is sample -1
+        (the home pose). With fail_tolerance_m, stops after the first sample whose residual
+        exceeds it (the result is then shorter). Returns (solutions, GAStats)."""
+        rng = np.random.default_rng(self.opt.seed)
+        q_prev2 = q_prev = np.asarray(q_start, dtype=float)
+        out = np.empty((len(targets), 6))
+        gens = np.zeros(len(targets), dtype=int)
+        rest = np.zeros(len(targets), dtype=int)
+        for k, target in enumerate(targets):
+            q_pred = np.clip(2.0 * q_prev - q_prev2, -self.limit, self.limit)
+            out[k], gens[k], rest[k] = self.solve(target, q_prev, q_pred, rng)
+            q_prev2, q_prev = q_prev, out[k]
+            if fail_tolerance_m is not None and \
+                    np.linalg.norm(self.kin.end_points(out[k][None])[0] - target) > \
+                    fail_tolerance_m:
+                k += 1
+                out, gens, rest = out[:k], gens[:k], rest[:k]
+                break
+        evals = int((gens.sum() + len(gens) + rest.sum()) * self.opt.population)
+        return out, GAStats(gens, rest, evals)
