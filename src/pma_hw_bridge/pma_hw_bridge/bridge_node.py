@@ -164,6 +164,7 @@ class BridgeNode(Node):
         self.watchdog = self.create_timer(g("command_timeout_s"), self._on_watchdog)
         self.loop = self.create_timer(1.0 / g("rate_hz"), self._tick)
         self._t_diag = -math.inf
+        self._applied_last, self._t_applied = None, -math.inf
 
     # ----------------------------------------------------------------------------- faults
     def _imu_fault(self, t: float):
@@ -201,6 +202,7 @@ class BridgeNode(Node):
             t = time.monotonic()
             _, trs = self.out.command(p, t, self._imu_fault(t))
             self.watchdog.reset()
+            self._publish_applied(t)
             self._after_write(trs)
         except Exception as exc:  # noqa: BLE001 - a node that drives valves must not die
             self._internal_error("command", exc)
@@ -223,6 +225,8 @@ class BridgeNode(Node):
             if not ok:
                 self.errors.error(f"imu_{segment}", f"imu {segment} message rejected: "
                                   f"{self.trackers[segment].last_rejection}")
+            else:
+                self._publish_attitude()    # at once: no loop period added to the latency
         except Exception as exc:  # noqa: BLE001
             self._internal_error("imu", exc)
 
@@ -232,9 +236,10 @@ class BridgeNode(Node):
             for sensor in self.serial.values():
                 sensor.poll(t)
             _, trs = self.out.apply(t, self._imu_fault(t))
+            self._publish_applied(t)
             self._after_write(trs)
             self._publish_attitude()
-            self._publish_pressures()
+            self._publish_feedback()
             if t - self._t_diag >= 1.0:
                 self._publish_diagnostics()
         except Exception as exc:  # noqa: BLE001
@@ -287,7 +292,7 @@ class BridgeNode(Node):
     # ----------------------------------------------------------------------------- publishing
     def _publish_attitude(self) -> None:
         sc, hu = self.trackers["scapula"], self.trackers["humerus"]
-        if not (sc.new or hu.new) or not (sc.valid and hu.valid):
+        if not (sc.new and hu.new):      # one joint state per pair of new sensor samples
             return
         sc.new = hu.new = False
         segs, q, qd = self.attitude.solve((sc.r, sc.w, sc.acc), (hu.r, hu.w, hu.acc))
@@ -313,11 +318,17 @@ class BridgeNode(Node):
                 (float(x) for x in acc)
         return msg
 
-    def _publish_pressures(self) -> None:
-        stamp = self.get_clock().now().to_msg()
-        if self.out.written is not None:
-            self.pub_applied.publish(joint_state_msg(self.muscles, stamp,
-                                                     effort=self.out.written))
+    def _publish_applied(self, t: float) -> None:
+        """The setpoints the valves were given (Pa): on every change, else every 50 ms."""
+        w = self.out.written
+        if w is None or (self._applied_last is not None and np.array_equal(w, self._applied_last)
+                         and t - self._t_applied < 0.05):
+            return
+        self._applied_last, self._t_applied = w.copy(), t
+        self.pub_applied.publish(joint_state_msg(self.muscles, self.get_clock().now().to_msg(),
+                                                 effort=w))
+
+    def _publish_feedback(self) -> None:
         if not self.out.backend.has_feedback:
             return
         try:
@@ -328,7 +339,8 @@ class BridgeNode(Node):
             return
         have = np.isfinite(fb)
         self.pub_pressure.publish(joint_state_msg(
-            [n for n, h in zip(self.muscles, have) if h], stamp, effort=fb[have]))
+            [n for n, h in zip(self.muscles, have) if h], self.get_clock().now().to_msg(),
+            effort=fb[have]))
 
     def _publish_diagnostics(self) -> None:
         self._t_diag = time.monotonic()
