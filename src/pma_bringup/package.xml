@@ -8,6 +8,18 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <!-- for `ros2 launch pma_bringup *.launch.yaml` on a real install -->
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>launch_yaml</exec_depend>
   <exec_depend>pma_description</exec_depend>
   <exec_depend>pma_planner</exec_depend>
   <exec_depend>pma_control</exec_depend>
@@ -16,6 +28,7 @@
   <exec_depend>python3-rosbags</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
 
+  <!-- tests also read bags with mcap + mcap-ros2-support (pip, pinned in requirements.txt) -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -12,6 +12,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.yaml')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -22,6 +23,9 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
+            'recorder = pma_bringup.recorder_node:main',
+            'pma-launch = pma_bringup.launch_runner:main',
+            'pma-bag-repair = pma_bringup.bag_repair:main',
         ],
     },
 )
