@@ -18,6 +18,7 @@ import numpy as np
 from pma_description.rotations import joint_states_from_imus, quat_to_matrix
 
 SEGMENTS = ("scapula", "humerus")
+NOISE_BLOCK = 256               # samples of noise drawn at once
 
 
 @dataclass(frozen=True)
@@ -61,15 +62,23 @@ class ImuSampler:
         self.angle_noise = float(angle_noise_rad)
         self.rate_noise = float(rate_noise_rad_s)
         self._rng = np.random.default_rng(seed)
+        self._noise = np.empty((0, 4, 3))
         self._count = 0                 # samples taken
         self.next_step = 0              # physics step index of the next sample
 
     def sample(self, time_ns: int, quat, rate) -> ImuSample:
         """Take the due sample from true attitudes (2, 4) and body rates (2, 3)."""
-        noise = self._rng.standard_normal((4, 3))   # drawn even without noise: same stream
+        k = self._count % NOISE_BLOCK
+        if k == 0:                      # drawn in blocks, even without noise: same stream
+            self._noise = self._rng.standard_normal((NOISE_BLOCK, 4, 3))
+        noise = self._noise[k]
         sa, sr = self.angle_noise, self.rate_noise
-        na = (noise[:2] * sa).tolist()
-        quats = np.array([_perturbed(q, n) for q, n in zip(np.asarray(quat, float).tolist(), na)])
+        quat = quat.tolist() if isinstance(quat, np.ndarray) else quat
+        if sa > 0:
+            na = (noise[:2] * sa).tolist()
+            quats = np.array([_perturbed(q, n) for q, n in zip(quat, na)])
+        else:
+            quats = np.array([_perturbed(q, (0.0, 0.0, 0.0)) for q in quat])
         rates = np.array(rate, dtype=float)
         if sr > 0:
             rates += sr * noise[2:]

@@ -8,13 +8,15 @@ valve-and-muscle actuators. Each physics step (1 kHz by default), inside MuJoCo:
   L, re-linearized every segment) -> pull-only tendon force (force range [-max, 0])
 plus length-rate damping on the tendons, viscous friction and tanh-smoothed Coulomb friction on
 every ball-joint axis. Python runs once per segment of at most two physics steps (a segment ends
-where a command takes effect or an IMU sample is due); MuJoCo runs the steps in C.
+where a command takes effect or an IMU sample is due) and renews the force and friction
+linearizations every two steps; MuJoCo runs the steps in C.
 
 Ground truth q, qd are X-Y-Z Euler angles and rates from the ball quaternions and body rates;
 the end point is the `end_point` site. No rclpy import.
 """
 
 import dataclasses
+import math
 
 import mujoco
 import numpy as np
@@ -112,6 +114,7 @@ class Plant:
         self.instabilities = 0                      # MuJoCo resets after a diverged step
         self.imu_sample: ImuSample = None
         self._fresh = False                         # derived quantities match the state
+        self._linearized_at = -MAX_SEGMENT_STEPS    # step of the last force linearization
         self.data.ctrl[:] = self.valves.setpoint
         if self._lag:
             self.data.act[:] = self.valves.setpoint
@@ -152,7 +155,9 @@ class Plant:
         target = self.step_count + int(n_steps)
         while self.step_count < target:
             k = self.step_count
-            n = min(MAX_SEGMENT_STEPS, target - k)
+            age = k - self._linearized_at           # a linearization serves at most MAX steps
+            n = min(MAX_SEGMENT_STEPS if age >= MAX_SEGMENT_STEPS else MAX_SEGMENT_STEPS - age,
+                    target - k)
             if self.imu.next_step > k:
                 n = min(n, self.imu.next_step - k)
             change = self.valves.next_change(k)
@@ -165,15 +170,19 @@ class Plant:
         return counts
 
     def _segment(self, n: int) -> None:
-        """n physics steps with the lag input, force linearization and friction held."""
+        """n physics steps with the lag input held; the force and friction linearizations are
+        renewed when they are MAX_SEGMENT_STEPS old (so observing never changes the physics)."""
         m, d = self.mj, self.data
-        if self._coulomb > 0:
+        renew = self.step_count - self._linearized_at >= MAX_SEGMENT_STEPS
+        if renew and self._coulomb > 0:
             self._coulomb_friction(m, d)
         mujoco.mj_step1(m, d)                       # tendons and sensors of the current state
         if self.step_count >= self.imu.next_step:
             self._sample_imu()
         d.ctrl[:] = self.valves.setpoint_at(self.step_count)
-        self._linearize_force(m, d)
+        if renew:
+            self._linearize_force(m, d)
+            self._linearized_at = self.step_count
         mujoco.mj_step2(m, d)
         if n > 1:
             mujoco.mj_step(m, d, n - 1)
@@ -192,20 +201,31 @@ class Plant:
 
         The slope goes into dof_damping, which `implicitfast` integrates implicitly, so the steep
         part near w = 0 stays stable at 1 kHz; qfrc_applied carries the rest:
-        force = -b w - c tanh(w0 / v0) - slope (w - w0).
+        force = -b w - c tanh(w0 / v0) - slope (w - w0). (Six values: a plain loop is cheaper
+        than numpy calls.)
         """
-        w = d.qvel
-        th = np.tanh(w * (1.0 / self._v0))
-        slope = (self._coulomb / self._v0) * (1.0 - th * th)
-        d.qfrc_applied[:] = slope * w - self._coulomb * th
-        m.dof_damping[:] = slope + self._viscous
+        c, inv_v0, b = self._coulomb, 1.0 / self._v0, self._viscous
+        applied, damping = [], []
+        for w in d.qvel.tolist():
+            th = math.tanh(w * inv_v0)
+            slope = c * inv_v0 * (1.0 - th * th)
+            applied.append(slope * w - c * th)
+            damping.append(slope + b)
+        d.qfrc_applied[:] = applied
+        m.dof_damping[:] = damping
 
     def _ensure_forward(self) -> None:
-        """Derived quantities (sites, sensors, tendons, forces, qacc) of the current state."""
+        """Derived quantities (sites, sensors, tendons, forces, qacc) of the current state.
+
+        The force is linearized at this very state for them, and the stepping's own
+        linearization put back afterwards."""
         if not self._fresh:
-            mujoco.mj_fwdPosition(self.mj, self.data)
-            self._linearize_force(self.mj, self.data)
-            mujoco.mj_forward(self.mj, self.data)
+            m, d = self.mj, self.data
+            held = m.actuator_gainprm[:, :2].copy()
+            mujoco.mj_fwdPosition(m, d)
+            self._linearize_force(m, d)
+            mujoco.mj_forward(m, d)
+            m.actuator_gainprm[:, :2] = held
             self._fresh = True
 
     def _settle(self) -> None:
@@ -217,8 +237,8 @@ class Plant:
 
     def _sample_imu(self) -> None:
         s = self.data.sensordata
-        quat = np.array([s[a:a + 4] for a, _ in self._sensor_adr])
-        rate = np.array([s[g:g + 3] for _, g in self._sensor_adr])
+        quat = [s[a:a + 4].tolist() for a, _ in self._sensor_adr]
+        rate = [s[g:g + 3].tolist() for _, g in self._sensor_adr]
         self.imu_sample = self.imu.sample(self.time_ns, quat, rate)
 
     # ---------------------------------------------------------------------------- state
@@ -229,6 +249,7 @@ class Plant:
         self.data.qpos[:] = euler_to_qpos(q)
         self.data.qvel[:3] = euler_rate_matrix(q[:3]) @ qd[:3]
         self.data.qvel[3:] = euler_rate_matrix(q[3:]) @ qd[3:]
+        self._linearized_at = -MAX_SEGMENT_STEPS
         self._fresh = False
         self._ensure_forward()
 

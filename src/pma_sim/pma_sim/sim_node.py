@@ -108,6 +108,7 @@ class MujocoSim(Node):
         self._marker_period_ns = int(round(1e9 / get("marker_rate_hz")))
         self._next_marker_ns = 0
         self._last_imu_ns = None
+        self._js_cache = None                      # (IMU sample, q, qd) of the last conversion
         self._finish_wall = None
         self.counts = {"commands": 0, "applied": 0, "rejected": 0, "rejected_non_finite": 0,
                        "rejected_wrong_length": 0, "rejected_unknown_name": 0,
@@ -245,20 +246,25 @@ class MujocoSim(Node):
 
     # --------------------------------------------------------------------------- publishing
     def _joint_states_msg(self) -> JointState:
-        q, qd = self.plant.joint_states()
+        sample = self.plant.imu_sample
+        if self._js_cache is None or self._js_cache[0] is not sample:
+            self._js_cache = (sample, *self.plant.joint_states())   # sample and hold
+        _, q, qd = self._js_cache
         return joint_state_msg(JOINT_NAMES, _stamp(self.plant.time_ns), q, qd)
 
     def _publish_state(self) -> None:
+        """/clock and joint_states first: a lockstep controller starts on its answer while the
+        other topics go out."""
         plant = self.plant
         t_ns = plant.time_ns
         stamp = _stamp(t_ns)
         self.pub_clock.publish(ClockMsg(clock=stamp))
+        self.pub_joints.publish(self._joint_states_msg())
         sample = plant.imu_sample
         if sample.time_ns != self._last_imu_ns:
             self._last_imu_ns = sample.time_ns
             for i, seg in enumerate(SEGMENTS):
                 self.pub_imu[seg].publish(self._imu_msg(sample, i, seg))
-        self.pub_joints.publish(self._joint_states_msg())
         self.pub_pressure.publish(joint_state_msg(self.muscles, stamp, effort=plant.pressure))
         q, qd = plant.ground_truth()
         self.pub_gt_joints.publish(joint_state_msg(JOINT_NAMES, stamp, q, qd))

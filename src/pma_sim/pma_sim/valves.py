@@ -15,6 +15,7 @@ P <- P + (1 - exp(-dt / tau)) (u - P); `lag_response` gives the same in closed f
 No rclpy import.
 """
 
+import math
 from collections import deque
 
 import numpy as np
@@ -40,56 +41,69 @@ class Valves:
             self.resolution = self.p_max / (2 ** DAC_BITS - 1)
         else:
             self.resolution = np.full(n, float(resolution_pa))
-        self._quantized = bool(np.all(self.resolution > 0))
-        self._partly_quantized = bool(np.any(self.resolution > 0))
-        self._inv_resolution = 1.0 / np.where(self.resolution > 0, self.resolution, 1.0)
+        # Per-muscle constants as Python floats: for ten values a plain loop beats numpy calls.
+        self._limits = list(zip(self.p_max.tolist(), self.resolution.tolist(),
+                                (1.0 / np.where(self.resolution > 0, self.resolution, 1.0))
+                                .tolist()))
         self.half_play = 0.5 * float(hysteresis_pa)
         self.delay_steps = int(round(delay_s / dt))
         start, _, _ = self._quantize(np.broadcast_to(np.asarray(initial_pa, float), (n,)))
+
         self._valve = start                        # hysteresis state: the valve's own setpoint
-        self.setpoint = start.copy()               # lag input now (after the delay)
+        self._setpoint = list(start)               # lag input now (after the delay)
         self._pending = deque()                    # (effective step, setpoint), in step order
 
-    def _quantize(self, command: np.ndarray):
-        """Clamp then quantize; also how many values were above P_max / below 0."""
-        high = int(np.count_nonzero(command > self.p_max))
-        low = int(np.count_nonzero(command < 0.0))
-        p = np.minimum(np.maximum(command, 0.0), self.p_max)   # ufuncs: cheaper than np.clip
-        if self._quantized:
-            p = np.minimum(np.round(p * self._inv_resolution) * self.resolution, self.p_max)
-        elif self._partly_quantized:
-            q = self.resolution > 0
-            codes = np.round(p / np.where(q, self.resolution, 1.0))
-            p = np.where(q, np.minimum(codes * self.resolution, self.p_max), p)
-        return p, high, low
+    def _quantize(self, command):
+        """Clamp then quantize (nearest code, ties to even as np.round): a list of floats, and
+        how many values were above P_max / below 0. Raises ValueError on a bad vector."""
+        values = command.tolist() if isinstance(command, np.ndarray) else list(command)
+        if len(values) != len(self._limits):
+            raise ValueError(f"command must have {len(self._limits)} pressures, got "
+                             f"{len(values)}")
+        out = []
+        high = low = 0
+        for c, (top, res, inv) in zip(values, self._limits):
+            c = float(c)
+            if not math.isfinite(c):
+                raise ValueError(f"command pressures must be finite, got {values!r}")
+            if c > top:
+                c, high = top, high + 1
+            elif c < 0.0:
+                c, low = 0.0, low + 1
+            if res > 0:
+                c = min(round(c * inv) * res, top)
+            out.append(c)
+        return out, high, low
 
     def set_command(self, command_pa, step: int):
         """A new commanded pressure vector at physics step `step` (takes effect after the delay).
 
         Returns (n_clamped_high, n_clamped_low): elements above P_max / below 0, clamped.
         """
-        command = np.asarray(command_pa, dtype=float)
-        if command.shape != self.p_max.shape or not np.isfinite(command).all():
-            raise ValueError(f"command must be {self.p_max.shape[0]} finite pressures, got "
-                             f"{command!r}")
-        dac, high, low = self._quantize(command)
+        dac, high, low = self._quantize(command_pa)
         if self.half_play > 0:
-            dac = np.clip(np.clip(self._valve, dac - self.half_play, dac + self.half_play),
-                          0.0, self.p_max)
+            w = self.half_play
+            dac = [min(max(v, d - w, 0.0), d + w, top)
+                   for v, d, (top, _, _) in zip(self._valve, dac, self._limits)]
         self._valve = dac
         due = int(step) + self.delay_steps
         while self._pending and self._pending[-1][0] >= due:
             self._pending.pop()                     # superseded within the same step
-        last = self._pending[-1][1] if self._pending else self.setpoint
-        if not (dac == last).all():                  # an unchanged setpoint is no change
+        last = self._pending[-1][1] if self._pending else self._setpoint
+        if dac != last:                             # an unchanged setpoint is no change
             self._pending.append((due, dac))
         return high, low
 
-    def setpoint_at(self, step: int) -> np.ndarray:
-        """The lag input at physics step `step` (steps must not go backwards)."""
+    @property
+    def setpoint(self) -> np.ndarray:
+        """The lag input now (after the delay)."""
+        return np.array(self._setpoint)
+
+    def setpoint_at(self, step: int) -> list:
+        """The lag input at physics step `step`, a list (steps must not go backwards)."""
         while self._pending and self._pending[0][0] <= step:
-            self.setpoint = self._pending.popleft()[1]
-        return self.setpoint
+            self._setpoint = self._pending.popleft()[1]
+        return self._setpoint
 
     def next_change(self, step: int):
         """The first step after `step` at which the lag input changes, or None."""

@@ -172,3 +172,18 @@ def test_coulomb_friction_holds_against_a_smaller_torque(params):
     assert np.abs(euler_angles(fallen)).max() > 0.3
     assert np.abs(euler_angles(held)).max() < 0.01
     assert np.abs(held.data.qvel).max() < 0.01
+
+
+def test_observing_the_plant_never_changes_its_motion(params):
+    from pma_sim.plant_file import load_plant
+    import os
+    bench = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "pma_bringup",
+                         "config", "plant_benchmark.yaml")
+    a, b = (Plant(params, load_plant(bench), 1000.0, 1.5e5) for _ in range(2))
+    rng = np.random.default_rng(1)
+    for k in range(100):
+        cmd = rng.uniform(0.5e5, 3e5, 10)
+        a.step(cmd, 2)
+        b.step(cmd, 2)
+        b.end_point(), b.tension, b.muscle_paths(), b.kinetic_energy()   # look at b only
+    assert np.array_equal(a.data.qpos, b.data.qpos) and np.array_equal(a.pressure, b.pressure)

@@ -17,7 +17,7 @@ def test_twelve_bit_quantization_by_default():
     lsb = 8e5 / (2 ** DAC_BITS - 1)
     cmd = np.linspace(1234.5, 7.9e5, 10)
     v.set_command(cmd, 0)
-    out = v.setpoint_at(0)
+    out = np.array(v.setpoint_at(0))
     codes = out / lsb
     assert np.allclose(codes, np.round(codes), atol=1e-9)
     assert np.all(np.abs(out - cmd) <= lsb / 2 + 1e-9)
@@ -26,12 +26,12 @@ def test_twelve_bit_quantization_by_default():
 def test_given_resolution_and_no_quantization():
     v = Valves(P_MAX, DT, resolution_pa=250.0)
     v.set_command(np.full(10, 100124.0), 0)
-    assert np.all(v.setpoint_at(0) == 100000.0)
+    assert np.all(np.array(v.setpoint_at(0)) == 100000.0)
     v.set_command(np.full(10, 100126.0), 1)
-    assert np.all(v.setpoint_at(1) == 100250.0)
+    assert np.all(np.array(v.setpoint_at(1)) == 100250.0)
     exact = Valves(P_MAX, DT, resolution_pa=0.0)
     exact.set_command(np.full(10, 100126.0), 0)
-    assert np.all(exact.setpoint_at(0) == 100126.0)
+    assert np.all(np.array(exact.setpoint_at(0)) == 100126.0)
 
 
 def test_clamp_to_zero_and_p_max_is_counted():
@@ -39,7 +39,7 @@ def test_clamp_to_zero_and_p_max_is_counted():
     cmd = np.array([-5.0, 0.0, 1e5, 8e5, 8e5 + 1, 1e9, 2e5, -1e6, 3e5, 4e5])
     high, low = v.set_command(cmd, 0)
     assert (high, low) == (2, 2)
-    out = v.setpoint_at(0)
+    out = np.array(v.setpoint_at(0))
     assert out.min() == 0.0 and out.max() == 8e5
     assert np.all(out[[4, 5]] == 8e5) and np.all(out[[0, 7]] == 0.0)
 
@@ -57,18 +57,18 @@ def test_transport_delay_in_whole_steps():
     assert v.delay_steps == 5
     v.set_command(np.full(10, 3e5), step=10)
     assert v.next_change(10) == 15
-    seen = [v.setpoint_at(k)[0] for k in range(10, 18)]
+    seen = [np.array(v.setpoint_at(k))[0] for k in range(10, 18)]
     assert seen == [1e5] * 5 + [3e5] * 3
 
 
 def test_hysteresis_is_a_play_of_the_given_width():
     v = Valves(P_MAX, DT, resolution_pa=0.0, hysteresis_pa=2e4, initial_pa=1e5)
     v.set_command(np.full(10, 2e5), 0)               # rising: lags 10 kPa behind
-    assert v.setpoint_at(0)[0] == pytest.approx(1.9e5)
+    assert np.array(v.setpoint_at(0))[0] == pytest.approx(1.9e5)
     v.set_command(np.full(10, 1.95e5), 1)            # inside the play: no change
-    assert v.setpoint_at(1)[0] == pytest.approx(1.9e5)
+    assert np.array(v.setpoint_at(1))[0] == pytest.approx(1.9e5)
     v.set_command(np.full(10, 1.5e5), 2)             # falling: 10 kPa above
-    assert v.setpoint_at(2)[0] == pytest.approx(1.6e5)
+    assert np.array(v.setpoint_at(2))[0] == pytest.approx(1.6e5)
 
 
 def test_plant_pressure_follows_delay_then_exact_first_order_lag():
