@@ -41,7 +41,7 @@ SETTINGS = (
     Setting("population", "GA population size; the paper: 100", (4, 100000)),
     Setting("generations", "GA generation limit per sample; the paper: 241", (1, 1000000)),
     Setting("stall_generations", "GA stops a sample when its best fitness improved by less "
-            "than 1e-4 (mm/deg) over this many generations", (1, 1000000)),
+            "than 1e-4 (mm/rad) over this many generations", (1, 1000000)),
     Setting("seed", "GA random seed (same seed, same plan)", (0, 2 ** 31 - 1)),
     Setting("tolerance_m", "End-point residual (m) above which a target counts as "
             "unreachable and planning fails", (1e-7, 1.0)),

@@ -2,16 +2,21 @@
 
 For the target p_d(t_k): decision variables x = q (Eq. 9), fitness 0.9 f1 + 0.1 f2 with
 f1 = |p_d - p(x)|_1 (Eq. 10) in mm and f2 = |x - q_(k-1)|_1 (Eq. 11) in degrees, the units of
-the paper's figures. The units are not cosmetic: in SI units the smoothness term outweighs the
-circle's 15 mm x offset at the straight-arm home pose (shortening the arm by bending costs about
-1 rad of joint change, and 0.1 * 1 rad > 0.9 * 0.011 m), so the fitness optimum would not track.
+the paper's figures. The units decide the trade-off: the optimum tracks a displacement only where
+0.1 |dq|_1 < 0.9 |dp|, and along the arm the end point is up to ~50 times less sensitive than
+across it. In SI units the smoothness term would win even against the circle's 15 mm x offset at
+the straight-arm home pose (bending the arm costs about 1 rad, 0.1 > 0.9 * 0.011 m); in mm and
+rad the smoothness term is too weak to keep the redundant joints from wandering along the null
+space; mm and degrees track to well below 0.01 mm on the benchmark circle and keep the joint
+curves smooth (measured: see the README).
 Bounds are the joint limits (children are clipped into the box); the muscle working range is a
 constraint handled by Deb's feasibility rules (a feasible candidate always ranks before an
 infeasible one, infeasible ones rank by their summed range excess).
 
 A real-coded GA, vectorized over the population with numpy (one batched kinematics call per
-generation, component-major arrays): elitism, binary tournament selection, BLX-0.5 crossover for
-the crossover fraction of the children and Gaussian mutation for the rest, the mutation scale
+generation, component-major arrays): elitism, binary tournament selection, crossover for the
+crossover fraction of the children (half BLX-0.5, half extended line recombination, which keeps
+the parents' correlation: the end point is 50 times less sensitive along the arm than across it) and Gaussian mutation for the rest, the mutation scale
 adapted by the 1/5 success rule. Each sample is warm-started from the previous solution (the
 population is that solution, its linear extrapolation, and a cloud around the extrapolation
 whose spread matches the extrapolation's end-point error). It stops at the generation limit or,
@@ -29,8 +34,9 @@ import numpy as np
 from .kinematics import BatchKinematics
 
 W_POSITION, W_SMOOTH = 0.9, 0.1     # Eq. 12
-_PER_M, _PER_RAD = 1e3, 180.0 / np.pi   # fitness units: mm and degrees
+_PER_M, _PER_RAD = 1e3, 180.0 / np.pi   # fitness units: mm and degrees (module docstring)
 _INFEASIBLE = 1e9                   # rank offset of infeasible candidates
+MAX_STRETCH = 100.0                 # cap of the mutation stretch near singular poses
 
 
 @dataclass(frozen=True)
@@ -38,12 +44,12 @@ class GAOptions:
     population: int = 100           # the paper: 100
     generations: int = 241          # generation limit (the paper ran 241)
     stall_generations: int = 25
-    function_tolerance: float = 1e-4    # fitness units (mm / deg)
+    function_tolerance: float = 1e-4    # fitness units (mm / rad)
     elite_fraction: float = 0.05    # MATLAB ga's default elite count, 5 % of the population
     crossover_fraction: float = 0.8  # MATLAB ga's default
     blx_alpha: float = 0.5
     restarts: int = 3
-    restart_tolerance_m: float = 1e-4
+    restart_tolerance_m: float = 1e-3  # residual that triggers a restart (a gross failure)
     seed: int = 0
 
     def __post_init__(self):
@@ -84,7 +90,21 @@ class GeneticIK:
         viol = np.add.reduce(self.kin.muscle_excess_cm(self.kin.contractions_cm(r)), axis=0)
         return np.where(viol > 0.0, _INFEASIBLE + viol, fit)
 
-    def _run(self, pop, target, q_prev, sigma, rng):
+    def mutation_shape(self, q: np.ndarray) -> np.ndarray:
+        """T (6, 6) for mutations sigma T z: along the right singular vectors of the end-point
+        Jacobian at q, scaled by sigma_max / sigma_i (capped at MAX_STRETCH), so a mutation
+        moves the end point about equally in every direction. Isotropic joint mutations almost
+        never find the narrow valley along the arm, where the end point is ~50 times less
+        sensitive than across it. The Jacobian comes from central differences of the batch."""
+        h = 1e-6
+        pts = self.kin.end_points(np.vstack([q + h * np.eye(6), q - h * np.eye(6)]))
+        jac = (pts[:6] - pts[6:]).T / (2.0 * h)
+        _, s, vt = np.linalg.svd(jac)
+        scale = np.ones(6)
+        scale[:3] = np.minimum(s[0] / np.maximum(s, 1e-12), MAX_STRETCH)
+        return vt.T * scale
+
+    def _run(self, pop, target, q_prev, sigma, rng, shape=None):
         """Evolve a (6, N) population; returns (best x, its key, generations run)."""
         o, lim = self.opt, self.limit
         n = pop.shape[1]
@@ -102,8 +122,10 @@ class GeneticIK:
             pick = (rng.random((2, 2, n_child)) * n).astype(np.intp).min(axis=1)
             pa = pop[:, pick[0]]
             u = rng.random((6, n_cross)) * (1.0 + 2.0 * o.blx_alpha) - o.blx_alpha
+            u[:, ::2] = u[0, ::2]   # every other child: line recombination (one u per child)
             cross = pa[:, :n_cross] + u * (pop[:, pick[1, :n_cross]] - pa[:, :n_cross])
-            mut = pa[:, n_cross:] + sigma * rng.standard_normal((6, n_child - n_cross))
+            z = rng.standard_normal((6, n_child - n_cross))
+            mut = pa[:, n_cross:] + sigma * (z if shape is None else shape @ z)
             pop = np.concatenate([pop[:, :n_elite], cross, mut], axis=1)
             np.clip(pop, -lim, lim, out=pop)
             key = self.evaluate(pop, target, q_prev)
@@ -120,9 +142,10 @@ class GeneticIK:
         """A run from a cloud around `centre` whose spread matches its end-point error."""
         err = np.linalg.norm(self.kin.end_points(centre[None])[0] - target)
         sigma = max(err * self._rad_per_m, 1e-5)
-        pop = centre[:, None] + sigma * rng.standard_normal((6, self.opt.population))
+        shape = self.mutation_shape(centre)
+        pop = centre[:, None] + sigma * (shape @ rng.standard_normal((6, self.opt.population)))
         pop[:, 0], pop[:, 1] = q_prev, centre
-        return self._run(pop, target, q_prev, sigma, rng)
+        return self._run(pop, target, q_prev, sigma, rng, shape)
 
     def residual(self, x, target) -> float:
         return float(np.linalg.norm(self.kin.end_points(x[None])[0] - target))

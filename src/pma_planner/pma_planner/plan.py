@@ -3,9 +3,10 @@
 Joint sines are analytic in joint space: sampled and checked, nothing to solve or fit.
 
 The circle: the IK (GA or DLS) solves the steady circle sample by sample from the home pose,
-first over a settling segment (the circle's last SETTLE_S seconds before its start) and then
-over whole periods covering the duration, so that the first-sample search from the home pose
-(the straight arm is a kinematic singularity: a jump in any method) stays out of the plan. Every
+first over one settling period at SETTLE_RATE_HZ and then over whole periods covering the
+duration at the plan's rate. The settling period takes the first-sample search from the home pose
+(the straight arm is a kinematic singularity: a jump in any method) and the transient after it,
+while the redundant joints settle into their periodic motion, out of the plan. Every
 joint curve of the periodic part is then fitted (fitting.py); the lead-in is the same fit entered
 from the home pose in joint space with the quintic ramp of references.blend_lead_in, so q, q',
 q'' stay analytic and C2 everywhere. (A lead-in ramped in end-point space would make the arm bend
@@ -33,11 +34,14 @@ from .ga import GAOptions, GeneticIK
 from .kinematics import BatchKinematics
 from .references import CircleReference, JointSineReference, blend_lead_in
 
-SETTLE_S = 0.5
+SETTLE_RATE_HZ = 20.0  # sample rate of the settling period
 POSTURE_TIME_S = 1.0  # DLS: time constant of the null-space pull towards home (repeatability)
 #: the paper's fitted end-point errors, Sec. 2.3 (x, y, z), m
 PAPER_FITTED_ERROR_M = np.array([1.536, 1.816, 0.958]) * 1e-3
 _LIMIT_SLACK = 1e-9  # rad: round-off allowance at a joint limit
+#: rad: how far a fitted curve may overshoot a joint limit its raw solution rides on (a smooth
+#: fit of a curve clipped at the limit overshoots it a little; the muscles are checked exactly)
+FIT_LIMIT_SLACK = 1e-3
 
 
 class PlanningError(ValueError):
@@ -117,9 +121,10 @@ def _check_muscles(kin: BatchKinematics, q: np.ndarray, t: np.ndarray, what: str
     return float(eps.min()), float(eps.max())
 
 
-def _check_limits(q: np.ndarray, t: np.ndarray, limit: float, what: str):
+def _check_limits(q: np.ndarray, t: np.ndarray, limit: float, what: str,
+                  slack: float = _LIMIT_SLACK):
     over = np.abs(q) - limit
-    bad = np.nonzero(over.max(axis=1) > _LIMIT_SLACK)[0]
+    bad = np.nonzero(over.max(axis=1) > slack)[0]
     if bad.size:
         k = int(bad[0])
         j = int(np.argmax(over[k]))
@@ -171,18 +176,20 @@ def _plan_circle(cfg: PlanConfig, model: ShoulderModel) -> Plan:
                           lead, cfg.duration_s)
     rate = cfg.rate_hz
     periods = max(1, math.ceil(cfg.duration_s / cfg.period_s - 1e-9))
-    k_settle = int(round(min(SETTLE_S, cfg.period_s / 2) * rate))
     k_window = int(round(periods * cfg.period_s * rate))
     if k_window < 4:
         raise ValueError(f"rate_hz {rate} gives only {k_window} samples per circle period")
-    tau = np.arange(-k_settle, k_window + 1) / rate
+    settle_rate = min(rate, SETTLE_RATE_HZ)
+    k_settle = int(round(cfg.period_s * settle_rate))
+    tau = np.concatenate([np.arange(-k_settle, 0) / settle_rate,
+                          np.arange(k_window + 1) / rate])
     targets = ref.steady(tau)[0]
 
     if cfg.method == "ga":
         solver = GeneticIK(kin, GAOptions(
             population=cfg.population, generations=cfg.generations,
             stall_generations=cfg.stall_generations, seed=cfg.seed,
-            restart_tolerance_m=min(1e-4, cfg.tolerance_m)))
+            restart_tolerance_m=cfg.tolerance_m))
     else:
         solver = DampedLeastSquaresIK(
             model, DLSOptions(posture_gain=1.0 / (POSTURE_TIME_S * rate)))
@@ -229,7 +236,7 @@ def _plan_circle(cfg: PlanConfig, model: ShoulderModel) -> Plan:
                           cfg.fit_tolerance_m)
     t = _times(cfg)
     q, qd, qdd = blend_lead_in(t, choice.fit.evaluate, np.zeros(6), lead)
-    _check_limits(q, t, kin.joint_limit, "the fitted circle trajectory")
+    _check_limits(q, t, kin.joint_limit, "the fitted circle trajectory", FIT_LIMIT_SLACK)
     eps_range = _check_muscles(kin, q, t, "the fitted circle trajectory")
 
     p_fit = kin.end_points(q)
