@@ -114,6 +114,7 @@ class SerialSensor:
         self._opener = opener
         self._ser = None
         self._t_retry = -math.inf
+        self.bytes_read = 0
 
     def _open(self, t: float) -> None:
         self._t_retry = t + self.retry_s
@@ -145,6 +146,7 @@ class SerialSensor:
             return False
         if not data:
             return False
+        self.bytes_read += len(data)
         return self.tracker.on_frames(self.parser.feed(data), t)
 
     def close(self) -> None:
@@ -156,4 +158,5 @@ class SerialSensor:
             self._ser = None
 
     def stats(self) -> dict:
-        return {**self.parser.stats(), "port": self.port, "open": self._ser is not None}
+        return {**self.parser.stats(), "bytes_read": self.bytes_read, "port": self.port,
+                "open": self._ser is not None}

@@ -33,20 +33,24 @@ def test_joint_states_from_the_byte_stream(ptys, model, rng):
         s.poll(0.0)
     att = Attitude()
     lim = model.params.joint_limit_rad
+    sent = [0, 0]
     for k in range(10):
         q, qd = rng.uniform(-lim, lim, 6), rng.uniform(-1.0, 1.0, 6)
         r1, w1, r2, w2 = imus_from_joint_states(q, qd)
         # Every other sample: a corrupted copy and line noise before the good frames.
-        for p, r, w in zip(ptys, (r1, r2), (w1, w2)):
+        for i, (p, r, w) in enumerate(zip(ptys, (r1, r2), (w1, w2))):
             good = ahrs.frames_for(r, w)
-            p.send((corrupt(good, rng) + b"\x55\x01\x02" if k % 2 else b"") + good)
-        deadline = time.monotonic() + 2.0
+            data = (corrupt(good, rng) + b"\x55\x01\x02" if k % 2 else b"") + good
+            p.send(data)
+            sent[i] += len(data)
+        deadline = time.monotonic() + 5.0     # until every byte sent has been read
         while time.monotonic() < deadline:
             for s in sensors:
                 s.poll(time.monotonic())
-            if all(s.parser.frames >= 3 * (k + 1) for s in sensors):
+            if [s.bytes_read for s in sensors] == sent:
                 break
             time.sleep(0.001)
+        assert [s.bytes_read for s in sensors] == sent
         q_hat, qd_hat = att.joint_states(trackers[0].r, trackers[0].w,
                                          trackers[1].r, trackers[1].w)
         # int16 quantisation: 1/32768 per quaternion element, 0.061 deg/s per rate LSB.
