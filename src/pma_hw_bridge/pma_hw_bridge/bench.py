@@ -3,7 +3,7 @@
 - Command -> DAC write latency: the core path (clamp, slew, calibration, 10 sysfs writes on a
   fake IIO tree in RAM) against the same path into the dry-run backend (the baseline), and the
   whole ROS path: a pressure command published by another node until the bridge's write of it
-  returns.
+  returns. And how late after command_timeout_s the watchdog writes the safe state.
 - AHRS parse throughput: WitMotion frames per second, clean and with corrupted bytes, against a
   bare struct.iter_unpack over the same bytes (the fastest any Python parser could be), and
   against what a sensor sends at 921600 baud.
@@ -51,8 +51,9 @@ def _core_latency(kind: str, root: str, n: int = 2000) -> list:
     return times
 
 
-def _ros_latency(root: str, n: int = 300) -> list:
-    """Publish -> the bridge's write returns, bridge spinning in its own thread."""
+def _ros_latency(root: str, n: int = 300, trips: int = 20):
+    """Publish -> the bridge's write returns, bridge spinning in its own thread; then the
+    watchdog: last command received -> safe state written, over `trips` trials."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
@@ -111,13 +112,25 @@ def _ros_latency(root: str, n: int = 300) -> list:
         if tag in written:
             lat.append(written[tag] - t0)
         time.sleep(0.005)
+    sup = bridge.out.sup
+    timeout = bridge.get_parameter("command_timeout_s").value
+    delays = []
+    for _ in range(trips):
+        for _ in range(10):                              # 100 Hz for 0.1 s, then silence
+            pub.publish(joint_state_msg(names, peer.get_clock().now().to_msg(), effort=p))
+            time.sleep(0.01)
+        end = time.monotonic() + 5 * timeout + 1.0
+        while sup.state.value != "SAFE" and time.monotonic() < end:
+            time.sleep(0.002)
+        if sup.state.value == "SAFE":
+            delays.append(sup.transitions[-1].time_s - sup._t_cmd - timeout)
     stop.set()
     spinner.join(2.0)
     ex.shutdown()
     bridge.destroy_node()
     peer.destroy_node()
     rclpy.shutdown(context=ctx)
-    return lat
+    return lat, delays
 
 
 def _parse_throughput(data: bytes, repeat: int = 3) -> float:
@@ -157,7 +170,7 @@ def bench() -> dict:
               f"p50 {res['core_iio_us_p50']:.1f} us, p99 {res['core_iio_us_p99']:.1f} us; "
               f"dry_run p50 {res['core_dry_run_us_p50']:.1f} us "
               f"(iio/dry_run {res['core_iio_over_dry_run']:.2f}x)")
-        ros = _ros_latency(root)
+        ros, late = _ros_latency(root)
         res["ros_command_to_dac_us_p50"] = _pct(ros, 50)
         res["ros_command_to_dac_us_p99"] = _pct(ros, 99)
         res["ros_command_to_dac_us_max"] = float(np.max(ros) * 1e6)
@@ -167,6 +180,12 @@ def bench() -> dict:
               f"{len(ros)} samples): p50 {res['ros_command_to_dac_us_p50']:.0f} us, p99 "
               f"{res['ros_command_to_dac_us_p99']:.0f} us, max "
               f"{res['ros_command_to_dac_us_max']:.0f} us ({res['ros_over_core']:.1f}x the core)")
+        res["watchdog_late_ms_p50"] = float(np.percentile(late, 50) * 1e3)
+        res["watchdog_late_ms_max"] = float(np.max(late) * 1e3)
+        res["watchdog_trials"] = len(late)
+        print(f"pma_hw_bridge: command watchdog, safe state written after the timeout + "
+              f"{res['watchdog_late_ms_p50']:.2f} ms (p50), + {res['watchdog_late_ms_max']:.2f} "
+              f"ms (max) over {len(late)} trials")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
