@@ -27,7 +27,7 @@ from typing import Callable, Dict, List, Optional, Tuple
 import yaml
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
                                 QosReliability, QosTime)
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer, WriterError
 from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys import Stores, get_typestore
 
@@ -252,7 +252,10 @@ class ChunkedBagWriter:
         self.closed = True
 
     def _finish(self, c: "_Chunk", empty: bool = False) -> "FileEntry":
-        c.writer.close()
+        try:
+            c.writer.close()
+        except WriterError as exc:
+            raise BagError(f"{c.dirpath}: {exc}") from None
         rel = f"{self.name}_{c.index}.mcap"
         os.replace(os.path.join(c.dirpath, os.path.basename(c.dirpath) + ".mcap"),
                    os.path.join(self.path, rel))
@@ -268,11 +271,16 @@ class ChunkedBagWriter:
 
     # ---------------------------------------------------------------------------- internals
     def _open_chunk(self) -> _Chunk:
+        if not os.path.isdir(self.path):
+            raise BagError(f"bag directory {self.path} no longer exists")
         index = self._next_index
         self._next_index += 1
         dirpath = os.path.join(self.path, f"{PARTIAL_PREFIX}{index}")
         writer = Writer(dirpath, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
-        writer.open()
+        try:
+            writer.open()
+        except (OSError, WriterError) as exc:
+            raise BagError(f"{dirpath}: {exc}") from None
         chunk = _Chunk(index, dirpath, writer, opened_at=self.clock())
         for i in range(len(self.topics)):
             self._connect(chunk, i)

@@ -21,6 +21,7 @@ from typing import Dict, Optional
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidTopicNameException, ParameterException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -75,8 +76,8 @@ class _Topic:
 
 
 class Recorder(Node):
-    def __init__(self):
-        super().__init__("recorder")
+    def __init__(self, **kwargs):
+        super().__init__("recorder", **kwargs)
         declare_parameters(self, PARAMS, "pma_bringup", "recorder.yaml")
         p = {s.name: self.get_parameter(s.name).value for s in PARAMS}
         self.depth = int(p["queue_depth"])
@@ -85,14 +86,24 @@ class Recorder(Node):
         requests = [parse_topic_entry(t) for t in p["topics"]]   # ValueError: bad entry
         if not requests:
             raise ValueError("parameter 'topics' is empty: nothing to record")
+        self.topics: Dict[str, _Topic] = {}
+        for req in requests:
+            try:
+                name = self.resolve_topic_name(req.name)
+            except Exception as exc:  # rcl's RCLError: an invalid name
+                raise ValueError(f"topic {req.name!r}: {exc}") from None
+            if req.msgtype is not None:  # a bad type fails now, before the bag exists
+                bag.ensure_type(req.msgtype)
+                try:
+                    message_class(req.msgtype)
+                except (ImportError, AttributeError):
+                    raise ValueError(f"topic {req.name!r}: message type {req.msgtype} is not "
+                                     "installed") from None
+            if name not in self.topics:
+                self.topics[name] = _Topic(req, name)
         self.path = bag.expand_output_dir(p["output_dir"])
         bag.prepare_output_dir(self.path, self.min_free)         # BagError: fails at start
         self.writer = bag.ChunkedBagWriter(self.path, float(p["flush_period_s"]))
-        self.topics: Dict[str, _Topic] = {}
-        for req in requests:
-            name = self.resolve_topic_name(req.name)
-            if name not in self.topics:
-                self.topics[name] = _Topic(req, name)
         self.received = 0
         self.last_receive = time.monotonic()
         self.started = time.monotonic()
@@ -251,7 +262,8 @@ def main(args=None) -> int:
     try:
         try:
             node = Recorder()
-        except (bag.BagError, ValueError, KeyError) as exc:
+        except (bag.BagError, ValueError, KeyError, ParameterException,
+                InvalidTopicNameException) as exc:
             print(f"recorder: error: {exc}", file=sys.stderr, flush=True)
             return 2
         executor = rclpy.executors.SingleThreadedExecutor()

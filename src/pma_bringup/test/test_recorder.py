@@ -188,7 +188,6 @@ def test_sigkill_loses_at_most_the_last_second(tmp_path, graph):
 @pytest.mark.parametrize("param, message", [
     ("output_dir:={file}/bag", "cannot be created"),
     ("min_free_space_mb:=1000000000.0", "MB free"),
-    ("topics:=[joint_states, 'bad name']", "invalid topic name"),
 ])
 def test_bad_output_fails_at_start(tmp_path, param, message):
     from pma_description.testing import ros_test_env
@@ -201,6 +200,52 @@ def test_bad_output_fails_at_start(tmp_path, param, message):
     assert rec.returncode == 2
     assert message in stderr and "recorder: error:" in stderr
     assert time.monotonic() - t0 < 10
+    assert not os.path.exists(tmp_path / "ok")   # nothing left behind
+
+
+@pytest.mark.parametrize("param, exc, message", [
+    ("topics:=[joint_states, 'bad name']", ValueError, "invalid topic name"),
+    ("topics:=[joint_states, 'a?b']", ValueError, r"topic 'a\?b': failed to resolve"),
+    ("topics:=[joint_states, 'x:std_msgs/msg/Nope']", bag.BagError, "no definition"),
+    ("flush_period_s:=0.0", Exception, "out of range"),
+])
+def test_bad_parameters_fail_before_the_bag_exists(tmp_path, param, exc, message):
+    """In process: the node refuses to construct (main() turns this into exit code 2)."""
+    from pma_bringup.recorder_node import Recorder
+    from pma_description.testing import isolate_this_process
+    isolate_this_process()
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, args=["recorder", "--ros-args", "-p",
+                                  f"output_dir:={tmp_path}/bag", "-p", param])
+    try:
+        with pytest.raises(exc, match=message):
+            Recorder(context=ctx)
+    finally:
+        rclpy.shutdown(context=ctx)
+    assert not os.path.exists(tmp_path / "bag")
+
+
+def test_a_write_error_mid_run_is_loud_and_fails(tmp_path, graph):
+    import shutil
+    node, ex, env = graph
+    pubs = publishers(node)
+    out = tmp_path / "doomed"
+    rec = start_recorder(env, f"output_dir:={out}", "flush_period_s:=0.2",
+                         "topics:=[joint_states]")
+    try:
+        assert wait_for(lambda: pubs["joint_states"].get_subscription_count() >= 1, ex)
+        shutil.rmtree(out)   # the disk goes away under the recorder
+        for i in range(200):
+            if rec.poll() is not None:
+                break
+            pubs["joint_states"].publish(joint_state(i, node.get_clock().now().to_msg()))
+            time.sleep(0.01)
+        _, stderr = rec.communicate(timeout=10)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+    assert rec.returncode == 1
+    assert "writing the bag failed" in stderr and "recording stopped" in stderr
 
 
 def test_max_duration_ends_with_a_complete_bag(tmp_path, graph):

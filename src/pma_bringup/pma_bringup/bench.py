@@ -1,0 +1,83 @@
+"""Benchmark of the recorder's write path (not a timed test): `bench()` prints and returns figures.
+
+Baseline, measured in the same run: rosbags' Writer writing the same messages into one mcap
+file. The chunked writer adds one complete file per second (the SIGKILL guarantee); the ratio
+shows what that costs.
+"""
+
+import os
+import tempfile
+import time
+
+import numpy as np
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+from . import bag
+
+
+def _messages(n):
+    ts = bag.typestore()
+    T = ts.types["builtin_interfaces/msg/Time"]
+    H = ts.types["std_msgs/msg/Header"]
+    JS = ts.types["sensor_msgs/msg/JointState"]
+    names = [f"pma_{i}" for i in range(1, 11)]
+    return [ts.serialize_cdr(JS(H(T(i // 500, (i % 500) * 2000000), ""), names,
+                                np.zeros(0), np.zeros(0), np.full(10, 1e5 + i)),
+                             "sensor_msgs/msg/JointState") for i in range(n)]
+
+
+def bench(n: int = 50000, rate_hz: float = 5000.0) -> dict:
+    """Write n JointState messages (10 muscles) arriving at rate_hz (a lockstep graph at 500 Hz
+    with ten topics), one file per second."""
+    data = _messages(n)
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        with Writer(os.path.join(tmp, "plain"), version=9,
+                    storage_plugin=StoragePlugin.MCAP) as w:
+            c = w.add_connection("/pma/pressure", "sensor_msgs/msg/JointState",
+                                 typestore=bag.typestore())
+            for i, d in enumerate(data):
+                w.write(c, i * 200000, d)
+        plain = time.perf_counter() - t0
+
+        clock = [0.0]
+        path = os.path.join(tmp, "chunked")
+        bag.prepare_output_dir(path, 0)
+        cw = bag.ChunkedBagWriter(path, period_s=1.0, clock=lambda: clock[0])
+        tid = cw.add_topic("/pma/pressure", "sensor_msgs/msg/JointState",
+                           [bag.qos_of_kind("state")])
+        rolls = []
+        t0 = time.perf_counter()
+        for i, d in enumerate(data):
+            clock[0] = i / rate_hz
+            cw.write(tid, i * 200000, d)
+            if cw.due():
+                r0 = time.perf_counter()
+                cw.roll()
+                rolls.append(time.perf_counter() - r0)
+        cw.close()
+        chunked = time.perf_counter() - t0
+        files = len(cw.files)
+        size = sum(os.path.getsize(os.path.join(path, f.path)) for f in cw.files)
+    out = {
+        "plain_write_us_per_msg": 1e6 * plain / n,
+        "chunked_write_us_per_msg": 1e6 * chunked / n,
+        "chunked_over_plain": chunked / plain,
+        "roll_ms_median": 1e3 * float(np.median(rolls)) if rolls else 0.0,
+        "roll_ms_max": 1e3 * float(np.max(rolls)) if rolls else 0.0,
+        "files": files,
+        "bytes_per_msg": size / n,
+        "max_msgs_per_s_one_core": n / chunked,
+    }
+    print(f"recorder write path, {n} JointState messages at {rate_hz:g}/s, 1 file per s:")
+    print(f"  rosbags Writer, one file : {out['plain_write_us_per_msg']:.2f} us/msg")
+    print(f"  chunked (1 s files)      : {out['chunked_write_us_per_msg']:.2f} us/msg "
+          f"({out['chunked_over_plain']:.2f}x), {files} files, roll median "
+          f"{out['roll_ms_median']:.1f} ms, max {out['roll_ms_max']:.1f} ms")
+    print(f"  throughput               : {out['max_msgs_per_s_one_core']:.0f} msg/s on one core "
+          f"(excluding the rclpy callback, ~15-23 us/msg)")
+    return out
+
+
+if __name__ == "__main__":
+    bench()
