@@ -21,6 +21,10 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
+  <test_depend>trajectory_msgs</test_depend>
+  <!-- test_closed_loop.py: the controller driving the bridge, the simulator as the rig -->
+  <test_depend>pma_sim</test_depend>
+  <test_depend>pma_control</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -1,5 +1,9 @@
-"""In-process test rig: the bridge node plus a peer node that commands, listens and calls."""
+"""Test helpers: an in-process rig (the bridge node plus a peer node that commands, listens and
+calls) and node subprocesses with collected output."""
 
+import subprocess
+import sys
+import threading
 import time
 
 import numpy as np
@@ -91,3 +95,36 @@ def raw_codes(pressures, p_max, scale_mv=10000.0 / 65536, volts_per_pa=1e-5):
     p = np.clip(np.asarray(pressures, dtype=float), 0, p_max)
     codes = np.rint(p * volts_per_pa * 1000 / scale_mv)
     return list(np.minimum(codes, np.floor(p_max * volts_per_pa * 1000 / scale_mv)).astype(int))
+
+
+def start_node(module: str, env: dict, *params, remaps=()):
+    """`python -m module --ros-args -p ... -r ...`: as `ros2 run` starts a node's main()."""
+    args = [sys.executable, "-m", module, "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    for r in remaps:
+        args += ["-r", r]
+    return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+
+
+class Output:
+    """Collects a process's output lines in a thread (so the test can wait for one)."""
+
+    def __init__(self, proc):
+        self.lines = []
+        self._t = threading.Thread(target=lambda: self.lines.extend(iter(proc.stdout.readline,
+                                                                          "")), daemon=True)
+        self._t.start()
+
+    def wait_for(self, text, timeout):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if any(text in line for line in list(self.lines)):
+                return True
+            time.sleep(0.01)
+        return False
+
+    def text(self):
+        self._t.join(5.0)
+        return "".join(self.lines)

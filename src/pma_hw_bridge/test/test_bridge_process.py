@@ -3,9 +3,6 @@ exit; clear errors at start. The node runs through main_for exactly as `ros2 run
 
 import os
 import signal
-import subprocess
-import sys
-import threading
 import time
 
 import numpy as np
@@ -18,39 +15,9 @@ from pma_description.params import load_params
 from pma_description.ros_common import STATE_QOS, joint_state_msg
 from pma_description.testing import ros_test_env
 from pma_hw_bridge.emulators import make_fake_iio, read_iio
-from rig import raw_codes
+from rig import Output, raw_codes, start_node
 
 PRETENSION = 6.0e4
-
-
-def start(env, *params):
-    args = [sys.executable, "-m", "pma_hw_bridge.bridge_node", "--ros-args"]
-    for p in params:
-        args += ["-p", p]
-    return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True)
-
-
-class Output:
-    """Collects a process's output lines in a thread (so the test can wait for one)."""
-
-    def __init__(self, proc):
-        self.lines = []
-        self._t = threading.Thread(target=lambda: self.lines.extend(iter(proc.stdout.readline,
-                                                                          "")), daemon=True)
-        self._t.start()
-
-    def wait_for(self, text, timeout):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if any(text in line for line in list(self.lines)):
-                return True
-            time.sleep(0.01)
-        return False
-
-    def text(self):
-        self._t.join(5.0)
-        return "".join(self.lines)
 
 
 def dac(root):
@@ -64,7 +31,7 @@ def test_safe_state_written_on_signal(tmp_path, sig):
     root = make_fake_iio(str(tmp_path / "iio"))
     p_max = load_params().p_max_pa
     names = load_params().muscle_names
-    proc = start(env, "backend:=iio", f"iio_device_path:={root}", "imu_source:=none",
+    proc = start_node("pma_hw_bridge.bridge_node", env, "backend:=iio", f"iio_device_path:={root}", "imu_source:=none",
                  "safe_state:=hold_pretension", f"pretension_pa:=[{PRETENSION}]",
                  "command_timeout_s:=1.0")
     output = Output(proc)
@@ -115,7 +82,7 @@ def test_safe_state_written_on_signal(tmp_path, sig):
     (["backend:=spi"], ["cannot start", "backend", "spi"]),
 ])
 def test_start_errors_are_clear(params, words):
-    proc = start(ros_test_env(), *params)
+    proc = start_node("pma_hw_bridge.bridge_node", ros_test_env(), *params)
     out = proc.communicate(timeout=30.0)[0]
     assert proc.returncode == 2, out
     for w in words:
