@@ -23,6 +23,10 @@ Python API (used by the experiment orchestration):
     code = runner.stop()                   # clean stop; 0 = no node failed
     runner.alive()                         # {"controller": True, ...}
     runner.failures                        # [NodeExit(name, code, during_shutdown), ...]
+    code = LaunchRunner(file, args).run(timeout=120.0)   # all of it; a timeout fails
+
+Nodes are started (start(), restart()) with PR_SET_PDEATHSIG: they get SIGTERM when the thread
+that started them ends, so call those from a thread that outlives the launch (the main one).
 """
 
 import argparse
@@ -115,6 +119,7 @@ class NodeProcess:
         self.popen: Optional[subprocess.Popen] = None
         self.returncode: Optional[int] = None
         self.stop_sent_at: Optional[float] = None
+        self.injected = False   # killed by LaunchRunner.kill()
         self._pump: Optional[threading.Thread] = None
         self._log = None
 
@@ -125,6 +130,7 @@ class NodeProcess:
     def start(self, env: dict, log_dir: Optional[str], echo: Callable[[str], None]):
         self.returncode = None
         self.stop_sent_at = None
+        self.injected = False
         if log_dir:
             os.makedirs(log_dir, exist_ok=True)
             path = os.path.join(log_dir, self.name.replace("/", "__") + ".log")
@@ -197,6 +203,7 @@ class LaunchRunner:
         self.exits: List[NodeExit] = []
         self.shutdown_reason: Optional[str] = None
         self.escalated: List[str] = []
+        self.timed_out = False
         self._lock = threading.RLock()
         self._stop_requested = threading.Event()
         self._done = threading.Event()
@@ -229,6 +236,15 @@ class LaunchRunner:
         self._monitor = threading.Thread(target=self._watch, daemon=True, name="pma-launch")
         self._monitor.start()
         return self
+
+    def run(self, timeout: Optional[float] = None) -> int:
+        """start(), wait until the launch ends (a timeout stops it and fails), stop()."""
+        self.start()
+        if not self.wait(timeout):
+            self.timed_out = True
+            self.loud(f"the launch did not end within {timeout:g} s: stopping it")
+        code = self.stop("timeout" if self.timed_out else "ended")
+        return 1 if self.timed_out else code
 
     def wait(self, timeout: Optional[float] = None) -> bool:
         """Block until the launch has ended (or timeout); True if it has ended."""
@@ -265,8 +281,11 @@ class LaunchRunner:
         raise KeyError(f"no node named {name!r} (nodes: {[p.name for p in self.processes]})")
 
     def kill(self, name: str, sig: int = signal.SIGKILL) -> None:
-        """Send a signal to one node (fault injection); its death is reported as unexpected."""
-        self.process(name).signal(sig)
+        """Fault injection: signal one node. Its death is reported as unexpected (a failure),
+        but does not trigger its on_exit: shutdown, so that restart() can bring it back."""
+        proc = self.process(name)
+        proc.injected = True
+        proc.signal(sig)
 
     def restart(self, name: str) -> None:
         """Start a node that has ended again, with the same command line."""
@@ -350,7 +369,7 @@ class LaunchRunner:
             else:
                 self.log(f"'{proc.name}' stopped ({describe_code(code)})")
             return
-        if proc.spec.on_exit_shutdown:
+        if proc.spec.on_exit_shutdown and not proc.injected:
             if code != 0:
                 self.failures.append(ex)
                 self.loud(f"{ex}; it has on_exit: shutdown, stopping the launch")

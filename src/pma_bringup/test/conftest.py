@@ -26,6 +26,26 @@ def python_path_env(env):
     return env
 
 
+def installed_env(packages, extra=None):
+    """An isolated ROS env whose PYTHONPATH is the installed workspace (as after sourcing
+    install/setup.bash), so installed executables run their installed code. None if one of
+    the packages is not installed."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+    from pma_description.testing import ros_test_env
+    site = []
+    for pkg in packages:
+        try:
+            prefix = get_package_prefix(pkg)
+        except PackageNotFoundError:
+            return None
+        site.append(os.path.join(prefix, "lib", f"python{sys.version_info[0]}."
+                                 f"{sys.version_info[1]}", "site-packages"))
+    env = {"PYTHONPATH": os.pathsep.join(site + [p for p in sys.path if p])}
+    env.update(extra or {})
+    return ros_test_env(env)
+
+
 @pytest.fixture
 def ros_env():
     from pma_description.testing import ros_test_env

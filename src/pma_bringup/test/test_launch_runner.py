@@ -164,13 +164,15 @@ def test_a_dead_node_is_reported_and_the_others_keep_running(prefix, capfd):
 
 
 def test_sigkilled_node_is_named_and_can_be_restarted(prefix, capfd):
-    f = launch_file(prefix, node("a") + node("sim"))
+    # fault injection does not end the launch, even for an on_exit: shutdown node
+    f = launch_file(prefix, node("a") + node("sim", extra="    on_exit: shutdown\n"))
     r = quiet_runner(f).start()
     assert wait_for(lambda: "pid" in stub_log(prefix, "sim"))
     old = r.pids()["sim"]
     r.kill("sim")
     assert wait_for(lambda: r.failures)
     assert "node 'sim' exited unexpectedly: killed by SIGKILL (-9)" in capfd.readouterr().err
+    assert r.alive() == {"a": True, "sim": False} and not r.finished
     r.restart("sim")
     assert r.alive()["sim"] and r.pids()["sim"] != old
     assert r.stop() == 1  # the death is still reported
@@ -181,6 +183,17 @@ def test_shutdown_on_death(prefix):
     r = quiet_runner(f, shutdown_on_death=True).start()
     assert r.wait(10.0) and r.returncode == 1
     assert "signal SIGINT" in stub_log(prefix, "a")
+
+
+def test_run_with_a_timeout_stops_and_fails(prefix):
+    f = launch_file(prefix, node("a") + node("b", "exit:0:0.1"))
+    r = quiet_runner(f)
+    assert r.run(timeout=0.5) == 1 and r.timed_out
+    assert r.alive() == {"a": False, "b": False} and "signal SIGINT" in stub_log(prefix, "a")
+    f = launch_file(prefix, node("sim", "exit:0:0.2", "    on_exit: shutdown\n") + node("a"),
+                    name="u.launch.yaml")
+    r = quiet_runner(f)
+    assert r.run(timeout=10.0) == 0 and not r.timed_out
 
 
 def test_escalates_to_sigterm_then_sigkill(prefix):
@@ -262,24 +275,19 @@ def test_nodes_do_not_outlive_a_sigkilled_runner(prefix):
 def test_runs_the_real_description_publisher(tmp_path):
     """A real rclpy node from the installed workspace: starts, publishes, stops cleanly."""
     pytest.importorskip("rclpy")
-    from ament_index_python.packages import get_package_prefix
-
+    from conftest import installed_env
     from pma_bringup.launch_runner import executable_path
-    from pma_description.testing import ros_test_env
+    env = installed_env(["pma_description"])
     try:
         executable_path("pma_description", "description_publisher")
     except LaunchFileError:
+        env = None
+    if env is None:
         pytest.skip("pma_description is not installed (colcon build)")
-    # the installed executable runs with the installed package on its path, as after
-    # `source install/setup.bash`
-    site = os.path.join(get_package_prefix("pma_description"), "lib",
-                        f"python{sys.version_info[0]}.{sys.version_info[1]}", "site-packages")
-    ros_env = ros_test_env({"PYTHONPATH": os.pathsep.join(
-        [site] + [p for p in sys.path if p])})
     f = tmp_path / "d.launch.yaml"
     f.write_text("launch:\n- node: {pkg: pma_description, exec: description_publisher, "
                  "name: description_publisher, output: screen}\n")
-    r = quiet_runner(str(f), env=ros_env)
+    r = quiet_runner(str(f), env=env)
     r.start()
     assert wait_for(lambda: any("published robot_description" in x for x in r.lines), 20)
     assert r.stop() == 0
