@@ -248,9 +248,11 @@ class BridgeNode(Node):
     def _internal_error(self, where: str, exc: Exception) -> None:
         """A bug or unforeseen device state: count it, and put the valves in the safe state."""
         self.internal_errors += 1
-        self.errors.error(f"internal_{where}", f"{where}: {type(exc).__name__}: {exc}")
         try:
-            self.out.write(self.out.sup.safe)
+            self.out.write(self.out.sup.trip(time.monotonic(), f"internal error in {where}: "
+                                             f"{type(exc).__name__}: {exc}"))
+            self.errors.error(f"internal_{where}", f"{where}: {type(exc).__name__}: {exc}")
+            self._after_write(self.out.sup.pop_transitions())
         except Exception:  # noqa: BLE001 - nothing more can be done here
             pass
 
@@ -397,8 +399,8 @@ class BridgeNode(Node):
         for sensor in getattr(self, "serial", {}).values():
             sensor.close()
         try:
-            self.log.warning(f"shutdown: safe state {self.safe_state} ({self._fmt(out)} Pa) "
-                             f"{text}")
+            line = f"shutdown: safe state {self.safe_state} ({self._fmt(out)} Pa) {text}"
+            (self.log.warning if "NOT" not in text else self.log.error)(line)
             self._after_write(trs)
         except Exception:  # noqa: BLE001 - the context may already be gone
             pass

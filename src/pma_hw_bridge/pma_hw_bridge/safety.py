@@ -7,7 +7,8 @@ States:
 - SAFE     a fault (command timeout, stale/corrupt gyroscope data, backend error): the safe
            state is output at once (no slew). With auto_resume, a fresh command with every
            fault cleared resumes RUNNING, ramping from the safe state at the slew rate;
-           without, only `reset` leaves SAFE.
+           without, only `reset` leaves SAFE. A latched trip (internal error) always needs
+           `reset`.
 - ESTOP    emergency stop: every valve vents (0 Pa) whatever `safe_state` is; latched until
            `reset`.
 - SHUTDOWN node exit: the safe state, terminal.
@@ -98,6 +99,7 @@ class Supervisor:
         self._pending: List[Transition] = []
         self.output = self.safe.copy()
         self._target: Optional[np.ndarray] = None
+        self._latched = False
         self._t_cmd = -np.inf
         self._t_state = t0
         self._t_last = t0
@@ -129,6 +131,18 @@ class Supervisor:
         self._t_last = t
         return self.output.copy()
 
+    def trip(self, t: float, reason: str, latch: bool = True) -> np.ndarray:
+        """A fault found outside step() (e.g. an internal error): SAFE at once. Latched: only
+        reset() leaves it, so a persistent fault cannot make the valves chatter."""
+        if self.state in (State.RUNNING, State.WAITING, State.SAFE):
+            self._latched = self._latched or latch
+            if self.state != State.SAFE:
+                self._enter(State.SAFE, reason, t)
+        if self.state == State.SAFE:
+            self.output = self.safe.copy()
+        self._t_last = t
+        return self.output.copy()
+
     def reset(self, t: float):
         """Leave ESTOP or SAFE for WAITING (a new command then resumes). Returns (ok, text)."""
         if self.state == State.SHUTDOWN:
@@ -136,6 +150,7 @@ class Supervisor:
         if self.state in (State.WAITING, State.RUNNING):
             return True, f"nothing to reset: {self.state.value}"
         old = self.state
+        self._latched = False
         self._enter(State.WAITING, f"reset from {old.value}", t)
         return True, f"reset from {old.value}: waiting for a new command"
 
@@ -169,7 +184,7 @@ class Supervisor:
             elif fault and fresh_cmd:
                 self.reason = f"waiting: {fault}"
         elif self.state == State.SAFE:
-            if self.auto_resume and fault is None and fresh_cmd:
+            if self.auto_resume and not self._latched and fault is None and fresh_cmd:
                 self._enter(State.RUNNING, "fault cleared, valid command received", t)
 
         if self.state == State.RUNNING:

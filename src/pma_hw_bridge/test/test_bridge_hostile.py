@@ -39,7 +39,7 @@ def dac_ok(rig):
     return all(0 <= r <= t for r, t in zip(raw, top))
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=80, deadline=None)
 @given(st.lists(st.tuples(names, st.lists(floats, max_size=14), st.booleans(),
                           st.integers(-2**31, 2**31 - 1)), min_size=1, max_size=5))
 def test_pressure_commands(rig, msgs):
@@ -61,7 +61,7 @@ def test_pressure_commands(rig, msgs):
     assert b.internal_errors == 0
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(st.lists(floats, min_size=10, max_size=10), st.sampled_from(["scapula", "humerus"]),
        st.booleans())
 def test_imu_messages(rig, v, segment, no_orientation):

@@ -268,3 +268,23 @@ def test_external_imu_topics(model, rng):
         assert rig.bridge.trackers["scapula"].rejected == 1
     finally:
         rig.close()
+
+
+def test_an_internal_error_is_the_safe_state_not_a_dead_node(rig_iio):
+    rig = rig_iio
+    p = rig.bridge.p_max * 0.5
+    want = raw_codes(p, rig.bridge.p_max)
+    rig.spin(5.0, every=lambda: rig.command(p), until=lambda: dac(rig.iio) == want)
+
+    def boom():
+        raise RuntimeError("device in an unforeseen state")
+    real = rig.bridge.out.backend.read_feedback_volts
+    rig.bridge.out.backend.read_feedback_volts = boom
+    assert rig.spin(2.0, every=lambda: rig.command(p), until=lambda: rig.sup.state == State.SAFE)
+    assert "internal error" in rig.sup.reason and rig.bridge.internal_errors >= 1
+    assert dac(rig.iio) == raw_codes(np.full(10, 5.0e4), rig.bridge.p_max)
+    rig.spin(0.3, every=lambda: rig.command(p))
+    assert rig.sup.state == State.SAFE             # latched: no chatter while the bug persists
+    rig.bridge.out.backend.read_feedback_volts = real
+    assert rig.call("reset").success
+    assert rig.spin(5.0, every=lambda: rig.command(p), until=lambda: dac(rig.iio) == want)

@@ -147,6 +147,19 @@ def test_shutdown_is_terminal(p_max):
     assert s.state == State.SHUTDOWN
 
 
+def test_trip_is_safe_at_once(p_max):
+    s = make(p_max, "hold_pretension", 1e5)
+    s.command(p_max * 0.5, 0.0)
+    s.step(0.0)
+    np.testing.assert_array_equal(s.trip(0.01, "internal error"), np.minimum(1e5, p_max))
+    assert s.state == State.SAFE and s.reason == "internal error"
+    s.command(p_max * 0.5, 0.015)
+    s.step(0.015)
+    assert s.state == State.SAFE                   # latched: commands do not resume
+    s.emergency_stop(0.02)
+    assert np.all(s.trip(0.03, "again") == 0) and s.state == State.ESTOP   # ESTOP stays
+
+
 def test_invalid_commands_raise(p_max):
     s = make(p_max)
     with pytest.raises(ValueError):
