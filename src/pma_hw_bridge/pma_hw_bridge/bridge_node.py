@@ -127,6 +127,7 @@ class BridgeNode(Node):
         except BaseException:
             self.out.shutdown(time.monotonic(), "start-up failed", verify=False)
             backend.close()
+            self._shut_down = True
             raise
         self.log.info(f"bridge up: {backend.describe()}, calibration {self.cal.source}, "
                       f"imu {self.imu_source}, safe state {self.safe_state} "

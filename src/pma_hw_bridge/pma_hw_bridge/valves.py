@@ -28,7 +28,7 @@ class ValveOutput:
         self.volts = None
 
     def write(self, pressures) -> bool:
-        """Write pressures (already decided) to the valves. False (and the error kept) on failure."""
+        """Write pressures (already decided) to the valves; False, the error kept, on failure."""
         volts = self.cal.volts(pressures, self.p_max)
         try:
             self.backend.write_volts(volts)

@@ -31,9 +31,10 @@ def test_safe_state_written_on_signal(tmp_path, sig):
     root = make_fake_iio(str(tmp_path / "iio"))
     p_max = load_params().p_max_pa
     names = load_params().muscle_names
-    proc = start_node("pma_hw_bridge.bridge_node", env, "backend:=iio", f"iio_device_path:={root}", "imu_source:=none",
-                 "safe_state:=hold_pretension", f"pretension_pa:=[{PRETENSION}]",
-                 "command_timeout_s:=1.0")
+    proc = start_node("pma_hw_bridge.bridge_node", env, "backend:=iio",
+                      f"iio_device_path:={root}", "imu_source:=none",
+                      "safe_state:=hold_pretension", f"pretension_pa:=[{PRETENSION}]",
+                      "command_timeout_s:=1.0")
     output = Output(proc)
     # Join the graph once the bridge is up: both participants then announce to each other at
     # once (starting both together made discovery take up to seconds).
