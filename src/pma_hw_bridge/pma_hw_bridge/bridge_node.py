@@ -412,6 +412,8 @@ class BridgeNode(Node):
 
 
 def main(args=None) -> int:
+    # Loopback only unless the operator opens it up (two machines: README, DDS settings).
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     # A closed terminal (SIGHUP) ends the node like SIGTERM: main_for's handler only sets a flag,
     # so no write is interrupted half-way, and on_shutdown writes the safe state.
     signal.signal(signal.SIGHUP, lambda signum, frame: os.kill(os.getpid(), signal.SIGTERM))
