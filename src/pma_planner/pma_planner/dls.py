@@ -47,13 +47,14 @@ class DampedLeastSquaresIK:
     """Sample-by-sample DLS inverse kinematics of the end point, warm-started."""
 
     def __init__(self, model: ShoulderModel, options: DLSOptions = DLSOptions(),
-                 frame: str = "end_point"):
+                 frame: str = "end_point", joint_limit: float = None):
         self.model, self.data = model.pinocchio
         self.data = self.model.createData()    # own data: the model's is shared with others
         if not self.model.existFrame(frame):
             raise KeyError(f"frame {frame!r} not in the shoulder's Pinocchio model")
         self.fid = self.model.getFrameId(frame)
-        self.limit = model.params.joint_limit_rad
+        self.limit = model.params.joint_limit_rad if joint_limit is None else \
+            min(joint_limit, model.params.joint_limit_rad)
         self.opt = options
 
     def _forward(self, q):
@@ -64,21 +65,28 @@ class DampedLeastSquaresIK:
 
     def _step(self, jac, err, pull, free):
         """Damped step over the free joints, plus the null-space pull towards q_(k-1)."""
-        jf = jac[:, free]
-        a = jf @ jf.T + self.opt.damping ** 2 * np.eye(3)
+        jf = jac[:, free] if not free.all() else jac
+        jjt = jf @ jf.T
+        lam2 = self.opt.damping ** 2
+        damped, _ = _inv3(jjt + lam2 * np.eye(3))
         dq = np.zeros(6)
-        dq[free] = jf.T @ np.linalg.solve(a, err)
-        # exact null-space projection I - J^+ J (SVD pseudo-inverse, rank-truncated at the
-        # straight-arm home pose where J has no row along the arm), so a fixed point has e = 0
+        dq[free] = jf.T @ (damped @ err)
+        # exact null-space projection I - J^+ J, so that a fixed point has e = 0; through the
+        # normal equations where J J^T is well conditioned, else the rank-truncated SVD
+        # pseudo-inverse (at the straight-arm home pose J has no row along the arm)
         pf = pull[free]
-        dq[free] += pf - np.linalg.pinv(jf, rcond=1e-6) @ (jf @ pf)
+        inv, det = _inv3(jjt)
+        if det > 1e-9 * np.trace(jjt) ** 3:
+            dq[free] += pf - jf.T @ (inv @ (jf @ pf))
+        else:
+            dq[free] += pf - np.linalg.pinv(jf, rcond=1e-6) @ (jf @ pf)
         return dq
 
     def solve(self, target, q_prev, q_init):
-        """(q, iterations) for one target."""
+        """(q, iterations, residual norm) for one target."""
         lim, o = self.limit, self.opt
         q = np.clip(np.asarray(q_init, dtype=float).copy(), -lim, lim)
-        it = 0
+        it, res = 0, np.inf
         for it in range(1, o.max_iterations + 1):
             p, jac = self._forward(q)
             err = target - p
@@ -98,23 +106,22 @@ class DampedLeastSquaresIK:
                 p, jac = self._forward(q)
                 err, pull = target - p, q_prev - q - o.posture_gain * q
             q = np.clip(q + dq, -lim, lim)
+            res = float(np.sqrt(err @ err))
             if np.max(np.abs(dq)) < o.step_tolerance:   # stationary: solved or stuck
                 break
-        return q, it
+        return q, it, res
 
     def solve_multistart(self, target, q_prev, step: float = 0.05):
         """solve() from q_prev and from q_prev +- step along each joint; the converged solution
         closest to q_prev (else the smallest residual). Needed from the straight-arm home pose,
         where J has no row along the arm: a warm start there cannot bend the arm."""
-        best = None
+        best, tol = None, self.opt.tolerance_m
         for q0 in [q_prev] + [q_prev + s * step * e for e in np.eye(6) for s in (1.0, -1.0)]:
-            q, it = self.solve(target, q_prev, q0)
-            res = np.linalg.norm(target - self.end_point(q))
-            key = (res > self.opt.tolerance_m, res if res > self.opt.tolerance_m
-                   else np.linalg.norm(q - q_prev))
+            q, it, res = self.solve(target, q_prev, q0)
+            key = (res > tol, res if res > tol else float(np.linalg.norm(q - q_prev)))
             if best is None or key < best[0]:
-                best = (key, q, it)
-        return best[1], best[2]
+                best = (key, q, it, res)
+        return best[1], best[2], best[3]
 
     def end_point(self, q) -> np.ndarray:
         return self._forward(np.asarray(q, dtype=float))[0].copy()
@@ -129,14 +136,24 @@ class DampedLeastSquaresIK:
         out = np.empty((len(targets), 6))
         its = np.empty(len(targets), dtype=int)
         for k, target in enumerate(targets):
-            q, it = self.solve(target, q_prev, 2.0 * q_prev - q_prev2)
-            res = np.linalg.norm(target - self.end_point(q))
+            q, it, res = self.solve(target, q_prev, 2.0 * q_prev - q_prev2)
             if res > self.opt.tolerance_m:
-                q, it2 = self.solve_multistart(target, q_prev)
+                q, it2, res = self.solve_multistart(target, q_prev)
                 it += it2
-                res = np.linalg.norm(target - self.end_point(q))
             out[k], its[k] = q, it
             if fail_tolerance_m is not None and res > fail_tolerance_m:
                 return out[:k + 1], DLSStats(its[:k + 1])
             q_prev2, q_prev = q_prev, q
         return out, DLSStats(its)
+
+
+def _inv3(m: np.ndarray):
+    """(inverse, determinant) of a 3x3 matrix in closed form: np.linalg.solve costs more in
+    call overhead than the arithmetic here. The inverse is garbage when det ~ 0 (caller checks)."""
+    (a, b, c), (d, e, f), (g, h, i) = m.tolist()
+    co_a, co_b, co_c = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * co_a + b * co_b + c * co_c
+    s = 1.0 / det if det != 0.0 else 0.0
+    return np.array([[co_a * s, (c * h - b * i) * s, (b * f - c * e) * s],
+                     [co_b * s, (a * i - c * g) * s, (c * d - a * f) * s],
+                     [co_c * s, (b * g - a * h) * s, (a * e - b * d) * s]]), det

@@ -10,8 +10,11 @@ q', q'' follow analytically. The linear term takes the null-space drift of a red
 minimum-change solution of a closed end-point path need not close in joint space, and without
 the term that mismatch would ring through every harmonic (Gibbs).
 
-Order rule: the smallest N in 1..max_order (8, cftool's largest) whose fitted end-point error is
-within the tolerance on every axis; if no order meets it, the order with the smallest error.
+Order rule: the smallest N in 1..max_order (8, cftool's largest) whose fitted curves stay
+feasible (within the joint limits: a fit of a curve that rides on a limit can overshoot it) and
+whose fitted end-point error is within the tolerance on every axis; if no feasible order meets
+the tolerance, the feasible order with the smallest error; if none is feasible, the order with the
+smallest error (the planner's checks then report the violation).
 """
 
 from dataclasses import dataclass
@@ -78,9 +81,11 @@ class OrderChoice:
 
 def choose_order(tau: np.ndarray, q: np.ndarray, omega: float,
                  axis_error: Callable[[np.ndarray], np.ndarray], tolerance_m: float,
-                 max_order: int = MAX_ORDER) -> OrderChoice:
-    """The order rule of the module docstring; axis_error(q_fit) -> max error per axis (m)."""
-    errors, fits = [], []
+                 max_order: int = MAX_ORDER,
+                 feasible: Callable[[FourierFit], bool] = None) -> OrderChoice:
+    """The order rule of the module docstring; axis_error(q_fit) -> max error per axis (m),
+    feasible(fit) -> whether the fitted curves are admissible (default: all are)."""
+    errors, fits, ok = [], [], []
     for order in range(1, max_order + 1):
         if tau.size < 2 * order + 2:
             break
@@ -88,9 +93,12 @@ def choose_order(tau: np.ndarray, q: np.ndarray, omega: float,
         err = np.asarray(axis_error(fit.evaluate(tau)[0]), dtype=float)
         fits.append(fit)
         errors.append(err)
-        if np.all(err <= tolerance_m):
+        ok.append(feasible is None or bool(feasible(fit)))
+        if ok[-1] and np.all(err <= tolerance_m):
             return OrderChoice(fit, errors)
     if not fits:
         raise ValueError(f"{tau.size} samples are too few for a Fourier fit")
-    best = int(np.argmin([e.max() for e in errors]))
+    worst = np.array([e.max() for e in errors])
+    pool = [i for i in range(len(fits)) if ok[i]] or list(range(len(fits)))
+    best = min(pool, key=lambda i: worst[i])
     return OrderChoice(fits[best], errors)

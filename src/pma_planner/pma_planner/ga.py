@@ -11,7 +11,8 @@ space; mm and degrees track to well below 0.01 mm on the benchmark circle and ke
 curves smooth (measured: see the README).
 Bounds are the joint limits (children are clipped into the box); the muscle working range is a
 constraint handled by Deb's feasibility rules (a feasible candidate always ranks before an
-infeasible one, infeasible ones rank by their summed range excess).
+infeasible one, infeasible ones rank by their summed range excess), evaluated lazily (see
+_solve_feasible).
 
 A real-coded GA, vectorized over the population with numpy (one batched kinematics call per
 generation, component-major arrays): elitism, binary tournament selection, crossover for the
@@ -37,6 +38,7 @@ W_POSITION, W_SMOOTH = 0.9, 0.1     # Eq. 12
 _PER_M, _PER_RAD = 1e3, 180.0 / np.pi   # fitness units: mm and degrees (module docstring)
 _INFEASIBLE = 1e9                   # rank offset of infeasible candidates
 MAX_STRETCH = 100.0                 # cap of the mutation stretch near singular poses
+_CONSTRAINED_SAMPLES = 50           # samples to keep the muscle constraint on once it bit
 
 
 @dataclass(frozen=True)
@@ -72,21 +74,25 @@ class GAStats:
 class GeneticIK:
     """Sample-by-sample GA inverse kinematics of the end point."""
 
-    def __init__(self, kin: BatchKinematics, options: GAOptions):
+    def __init__(self, kin: BatchKinematics, options: GAOptions, joint_limit: float = None):
         self.kin = kin
         self.opt = options
-        self.limit = kin.joint_limit
+        self.limit = kin.joint_limit if joint_limit is None else min(joint_limit, kin.joint_limit)
         # joint change per metre of end-point motion, to size the warm-start cloud
         self._rad_per_m = 1.0 / np.linalg.norm(kin.hinge2 + kin.tip)
         self._w1 = W_POSITION * _PER_M
         self._w2 = W_SMOOTH * _PER_RAD
 
-    def evaluate(self, pop: np.ndarray, target: np.ndarray, q_prev: np.ndarray):
-        """Rank keys (lower is better) of a component-major population (6, N)."""
+    def evaluate(self, pop: np.ndarray, target: np.ndarray, q_prev: np.ndarray,
+                 muscles: bool = True):
+        """Rank keys (lower is better) of a component-major population (6, N); with muscles,
+        Deb's rules for the muscle range."""
         r = self.kin.rotations_cm(pop)
         f1 = np.add.reduce(np.abs(self.kin.end_points_cm(r) - target[:, None]), axis=0)
         f2 = np.add.reduce(np.abs(pop - q_prev[:, None]), axis=0)
         fit = self._w1 * f1 + self._w2 * f2
+        if not muscles:
+            return fit
         viol = np.add.reduce(self.kin.muscle_excess_cm(self.kin.contractions_cm(r)), axis=0)
         return np.where(viol > 0.0, _INFEASIBLE + viol, fit)
 
@@ -104,31 +110,34 @@ class GeneticIK:
         scale[:3] = np.minimum(s[0] / np.maximum(s, 1e-12), MAX_STRETCH)
         return vt.T * scale
 
-    def _run(self, pop, target, q_prev, sigma, rng, shape=None):
+    def _run(self, pop, target, q_prev, sigma, rng, shape=None, muscles=True):
         """Evolve a (6, N) population; returns (best x, its key, generations run)."""
         o, lim = self.opt, self.limit
         n = pop.shape[1]
         n_elite = max(1, int(round(o.elite_fraction * n)))
         n_child = n - n_elite
         n_cross = int(round(o.crossover_fraction * n_child))
+        n_pick = 4 * n_child
+        blx_span = 1.0 + 2.0 * o.blx_alpha
         np.clip(pop, -lim, lim, out=pop)
-        key = self.evaluate(pop, target, q_prev)
+        key = self.evaluate(pop, target, q_prev, muscles)
         history = [key.min()]
         gen = 0
         for gen in range(1, o.generations + 1):
             order = np.argsort(key)
             pop, best_before = pop[:, order], key[order[0]]
             # binary tournaments on the sorted population: the lower index wins
-            pick = (rng.random((2, 2, n_child)) * n).astype(np.intp).min(axis=1)
+            draw = rng.random(n_pick + 6 * n_cross)
+            pick = (draw[:n_pick] * n).astype(np.intp).reshape(2, 2, n_child).min(axis=1)
             pa = pop[:, pick[0]]
-            u = rng.random((6, n_cross)) * (1.0 + 2.0 * o.blx_alpha) - o.blx_alpha
+            u = draw[n_pick:].reshape(6, n_cross) * blx_span - o.blx_alpha
             u[:, ::2] = u[0, ::2]   # every other child: line recombination (one u per child)
             cross = pa[:, :n_cross] + u * (pop[:, pick[1, :n_cross]] - pa[:, :n_cross])
             z = rng.standard_normal((6, n_child - n_cross))
             mut = pa[:, n_cross:] + sigma * (z if shape is None else shape @ z)
             pop = np.concatenate([pop[:, :n_elite], cross, mut], axis=1)
             np.clip(pop, -lim, lim, out=pop)
-            key = self.evaluate(pop, target, q_prev)
+            key = self.evaluate(pop, target, q_prev, muscles)
             best = key.min()
             sigma = min(max(sigma * (1.5 if best < best_before else 0.82), 1e-9), lim)  # 1/5 rule
             history.append(best)
@@ -138,36 +147,50 @@ class GeneticIK:
         i = int(np.argmin(key))
         return pop[:, i].copy(), key[i], gen
 
-    def _warm(self, target, q_prev, centre, rng):
+    def _warm(self, target, q_prev, centre, rng, muscles=True):
         """A run from a cloud around `centre` whose spread matches its end-point error."""
         err = np.linalg.norm(self.kin.end_points(centre[None])[0] - target)
         sigma = max(err * self._rad_per_m, 1e-5)
         shape = self.mutation_shape(centre)
         pop = centre[:, None] + sigma * (shape @ rng.standard_normal((6, self.opt.population)))
         pop[:, 0], pop[:, 1] = q_prev, centre
-        return self._run(pop, target, q_prev, sigma, rng, shape)
+        return self._run(pop, target, q_prev, sigma, rng, shape, muscles)
 
     def residual(self, x, target) -> float:
         return float(np.linalg.norm(self.kin.end_points(x[None])[0] - target))
 
-    def solve(self, target, q_prev, q_pred, rng: np.random.Generator):
+    def solve(self, target, q_prev, q_pred, rng: np.random.Generator, muscles=True):
         """Best x for one target, warm-started from q_prev and its extrapolation q_pred.
         Returns (x, generations run, restarts)."""
         o, lim = self.opt, self.limit
-        x, key, gens = self._warm(target, q_prev, q_pred, rng)
+        x, key, gens = self._warm(target, q_prev, q_pred, rng, muscles)
         restarts = 0
         while restarts < o.restarts and self.residual(x, target) > o.restart_tolerance_m:
             restarts += 1
             # an independent population over the whole box (seeding it with x would pull it
             # back into the basin x is stuck in), then a warm run to polish its best
             pop = rng.uniform(-lim, lim, size=(6, o.population))
-            x2, key2, g = self._run(pop, target, q_prev, lim / 4.0, rng)
-            x3, key3, g3 = self._warm(target, q_prev, x2, rng)
+            x2, key2, g = self._run(pop, target, q_prev, lim / 4.0, rng, None, muscles)
+            x3, key3, g3 = self._warm(target, q_prev, x2, rng, muscles)
             gens += g + g3
             for xi, ki in ((x2, key2), (x3, key3)):
                 if ki < key:
                     x, key = xi, ki
         return x, gens, restarts
+
+    def _solve_feasible(self, target, q_prev, q_pred, rng, constrained: bool):
+        """solve() with the muscle constraint evaluated lazily: the GA runs without it, and
+        only if its winner leaves a muscle's range is the sample re-run under Deb's rules
+        (the range is wide over most of the joint box, and skipping it saves a quarter of
+        every generation). Returns (x, generations, restarts, constraint was needed)."""
+        if not constrained:
+            x, gens, rest = self.solve(target, q_prev, q_pred, rng, muscles=False)
+            if self.kin.violation(x[None])[0] == 0.0:
+                return x, gens, rest, False
+        else:
+            gens = rest = 0
+        x, g2, r2 = self.solve(target, q_prev, q_pred, rng, muscles=True)
+        return x, gens + g2, rest + r2, True
 
     def solve_path(self, targets: np.ndarray, q_start: np.ndarray, fail_tolerance_m=None):
         """Solutions (N, 6) for the targets (N, 3) in time order; q_start is sample -1
@@ -178,9 +201,13 @@ class GeneticIK:
         out = np.empty((len(targets), 6))
         gens = np.zeros(len(targets), dtype=int)
         rest = np.zeros(len(targets), dtype=int)
+        constrained_until = -1    # after a sample needed the constraint, keep it for a while
         for k, target in enumerate(targets):
             q_pred = np.clip(2.0 * q_prev - q_prev2, -self.limit, self.limit)
-            out[k], gens[k], rest[k] = self.solve(target, q_prev, q_pred, rng)
+            out[k], gens[k], rest[k], needed = self._solve_feasible(
+                target, q_prev, q_pred, rng, k <= constrained_until)
+            if needed:
+                constrained_until = k + _CONSTRAINED_SAMPLES
             q_prev2, q_prev = q_prev, out[k]
             if fail_tolerance_m is not None and \
                     np.linalg.norm(self.kin.end_points(out[k][None])[0] - target) > \

@@ -39,9 +39,9 @@ POSTURE_TIME_S = 1.0  # DLS: time constant of the null-space pull towards home (
 #: the paper's fitted end-point errors, Sec. 2.3 (x, y, z), m
 PAPER_FITTED_ERROR_M = np.array([1.536, 1.816, 0.958]) * 1e-3
 _LIMIT_SLACK = 1e-9  # rad: round-off allowance at a joint limit
-#: rad: how far a fitted curve may overshoot a joint limit its raw solution rides on (a smooth
-#: fit of a curve clipped at the limit overshoots it a little; the muscles are checked exactly)
-FIT_LIMIT_SLACK = 1e-3
+#: rad: the IK works in the joint box shrunk by this margin, and the fitted curves may use it: a
+#: smooth fit of a curve that rides on a limit overshoots it a little (muscles checked exactly)
+FIT_LIMIT_MARGIN = 2e-3
 
 
 class PlanningError(ValueError):
@@ -185,14 +185,15 @@ def _plan_circle(cfg: PlanConfig, model: ShoulderModel) -> Plan:
                           np.arange(k_window + 1) / rate])
     targets = ref.steady(tau)[0]
 
+    ik_limit = kin.joint_limit - FIT_LIMIT_MARGIN
     if cfg.method == "ga":
         solver = GeneticIK(kin, GAOptions(
             population=cfg.population, generations=cfg.generations,
             stall_generations=cfg.stall_generations, seed=cfg.seed,
-            restart_tolerance_m=cfg.tolerance_m))
+            restart_tolerance_m=cfg.tolerance_m), joint_limit=ik_limit)
     else:
         solver = DampedLeastSquaresIK(
-            model, DLSOptions(posture_gain=1.0 / (POSTURE_TIME_S * rate)))
+            model, DLSOptions(posture_gain=1.0 / (POSTURE_TIME_S * rate)), joint_limit=ik_limit)
     q_ik, stats = solver.solve_path(targets, np.zeros(6), fail_tolerance_m=cfg.tolerance_m)
     if cfg.method == "ga":
         ik = {"ga_generations_mean": float(stats.generations.mean()),
@@ -218,7 +219,7 @@ def _plan_circle(cfg: PlanConfig, model: ShoulderModel) -> Plan:
         raise PlanningError(
             f"the circle (R = {cfg.circle_radius_m * 1e3:.1f} mm, x offset "
             f"{cfg.circle_offset_x_m * 1e3:.1f} mm) is not reachable within the joint limits "
-            f"(+-{math.degrees(kin.joint_limit):.2f} deg) and muscle ranges: at t = "
+            f"(+-{math.degrees(ik_limit):.2f} deg) and muscle ranges: at t = "
             f"{t_ik[bad]:.3f} s the {cfg.method} solution leaves an end-point residual of "
             f"{res * 1e3:.3f} mm (tolerance {cfg.tolerance_m * 1e3:.3f} mm)",
             time_s=float(t_ik[bad]), residual=res)
@@ -232,11 +233,16 @@ def _plan_circle(cfg: PlanConfig, model: ShoulderModel) -> Plan:
     def axis_error(q_fit):
         return np.abs(kin.end_points(q_fit) - p_des_w).max(axis=0)
 
-    choice = choose_order(tau_w, q_w, 2.0 * np.pi / cfg.period_s, axis_error,
-                          cfg.fit_tolerance_m)
     t = _times(cfg)
+
+    def within_limits(fit):   # the lead-in blend stays between home and the fit: enough to
+        q_fit = fit.evaluate(t[t >= lead] - lead)[0]   # check the steady part
+        return np.abs(q_fit).max() <= kin.joint_limit + _LIMIT_SLACK
+
+    choice = choose_order(tau_w, q_w, 2.0 * np.pi / cfg.period_s, axis_error,
+                          cfg.fit_tolerance_m, feasible=within_limits)
     q, qd, qdd = blend_lead_in(t, choice.fit.evaluate, np.zeros(6), lead)
-    _check_limits(q, t, kin.joint_limit, "the fitted circle trajectory", FIT_LIMIT_SLACK)
+    _check_limits(q, t, kin.joint_limit, "the fitted circle trajectory")
     eps_range = _check_muscles(kin, q, t, "the fitted circle trajectory")
 
     p_fit = kin.end_points(q)

@@ -62,7 +62,7 @@ def test_dls_is_accurate_and_changes_the_joints_least(model, kin, bent_pose, seg
     rng = np.random.default_rng(0)
     for k in (5, 20, 40):
         for _ in range(20):
-            other, _ = ik.solve(segment[k], prev[k], q[k] + 0.01 * rng.standard_normal(6))
+            other, _, _ = ik.solve(segment[k], prev[k], q[k] + 0.01 * rng.standard_normal(6))
             assert np.linalg.norm(other - prev[k]) >= np.linalg.norm(q[k] - prev[k]) - 1e-9
 
 
@@ -80,6 +80,6 @@ def test_dls_respects_the_joint_limits(model, kin):
     """A target beyond reach: the solution stays in the box and ends on its boundary."""
     ik = DampedLeastSquaresIK(model, DLSOptions(max_iterations=100))
     target = model.end_point(np.zeros(6)) + np.array([-0.05, 0.3, 0.0])
-    q, _ = ik.solve(target, np.zeros(6), np.zeros(6) + 0.01)
+    q, _, _ = ik.solve(target, np.zeros(6), np.zeros(6) + 0.01)
     assert np.all(np.abs(q) <= kin.joint_limit + 1e-12)
     assert np.isclose(np.abs(q).max(), kin.joint_limit)
