@@ -73,7 +73,8 @@ def in_process(sim_seconds: float = 5.0) -> dict:
 
     rng = np.random.default_rng(0)
     commands = hold + 2e3 * rng.standard_normal((n_steps // CONTROL_STEPS, 10))
-    for name, cfg in (("nominal", PlantConfig()), ("benchmark", load_plant(_benchmark_plant_path()))):
+    plants = (("nominal", PlantConfig()), ("benchmark", load_plant(_benchmark_plant_path())))
+    for name, cfg in plants:
         plant = Plant(params, cfg, 1000.0, initial_pressure_pa=hold)
 
         def run():

@@ -4,7 +4,8 @@ Force from pressure and tendon length through the model's contraction definition
 (active length = tendon length - connector length; eps = (L0 - active) / L0) and each muscle's
 Tondu-Lopez coefficients from pma_description, times the plant's pma_force_scale:
 
-    F = P S(L),   S(L) = s pi r0^2 max(a (1 - k eps)^2 - b, 0)   (N/Pa; the muscle only pulls)
+    F = P S(L),   S(L) = s pi r0^2 (a (1 - k eps)^2 - b)  below the zero-force contraction
+                  S(L) = 0                               beyond it (slack: the muscle only pulls)
 
 eps is affine in the tendon length L, so 1 - k eps = c0 + c1 L with folded coefficients.
 `linearize` gives S and dS/dL at a length: MuJoCo applies the force as an affine-gain tendon
@@ -33,6 +34,10 @@ class MuscleForces:
         self._a = area * np.array([fm.a for fm in fms])
         self._b = area * np.array([fm.b for fm in fms])
         self._2ac1 = 2.0 * self._a * self._c1
+        # Taut only while 1 - k eps > sqrt(b / a), i.e. below the zero-force contraction: past
+        # it the quadratic rises again, a branch with no physical meaning (eps near 1 and
+        # beyond, the connectors touching), where the muscle is slack.
+        self._x_slack = np.sqrt(self._b / self._a)
 
     def contractions(self, lengths) -> np.ndarray:
         active = np.asarray(lengths, dtype=float) - self.connector_length
@@ -46,7 +51,7 @@ class MuscleForces:
         s = self._a * x
         s *= x
         s -= self._b
-        taut = s > 0.0
+        taut = x > self._x_slack
         s *= taut
         ds *= taut
         return s, ds

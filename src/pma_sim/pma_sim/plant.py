@@ -68,6 +68,12 @@ def build_plant_model(params, config: PlantConfig, dt: float) -> mujoco.MjModel:
         act.ctrlrange = [0.0, p_max[act.name]]
         act.forcelimited = True
         act.forcerange = [-MAX_TENSION_N, 0.0]
+    if config.joint_stop_rad > 0:
+        for joint in spec.joints:                   # a ball's range bounds its rotation angle
+            joint.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+            joint.range = [0.0, config.joint_stop_rad]
+            joint.solref_limit = [4 * dt, 1.0]      # a hard stop: as stiff as the step allows
+            joint.solimp_limit = [0.99, 0.999, 0.001, 0.5, 2.0]
     model = spec.compile()
     model.tendon_damping[:] = config.pma_damping_n_s_m
     model.dof_damping[:] = config.joint_viscous_friction

@@ -34,6 +34,8 @@ class PlantConfig:
     joint_viscous_friction: float = 0.0           # N m s / rad, every ball-joint axis
     joint_coulomb_friction: float = 0.0           # N m, every ball-joint axis (tanh-smoothed)
     joint_coulomb_velocity_rad_s: float = 0.01    # tanh smoothing velocity of the Coulomb term
+    joint_stop_rad: float = 0.0                   # mechanical stop of each ball joint's total
+                                                  # rotation angle (rad); 0 = none
     imu_rate_hz: float = 500.0
     imu_angle_noise_rad: float = 0.0              # std of the attitude error, per axis
     imu_rate_noise_rad_s: float = 0.0             # std of the gyro error, per axis
@@ -55,6 +57,7 @@ _RANGES = {
     "joint_viscous_friction": (0.0, 10.0, True),
     "joint_coulomb_friction": (0.0, 10.0, True),
     "joint_coulomb_velocity_rad_s": (1e-4, 1.0, True),
+    "joint_stop_rad": (0.0, 3.0, True),
     "imu_rate_hz": (0.0, 10000.0, False),
     "imu_angle_noise_rad": (0.0, 0.1, True),
     "imu_rate_noise_rad_s": (0.0, 1.0, True),

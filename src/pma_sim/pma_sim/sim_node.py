@@ -10,7 +10,6 @@ import sys
 import time
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Point, PointStamped
@@ -108,6 +107,7 @@ class MujocoSim(Node):
         self._marker_period_ns = int(round(1e9 / get("marker_rate_hz")))
         self._next_marker_ns = 0
         self._last_imu_ns = None
+        self._last_state_ns = None
         self._js_cache = None                      # (IMU sample, q, qd) of the last conversion
         self._finish_wall = None
         self.counts = {"commands": 0, "applied": 0, "rejected": 0, "rejected_non_finite": 0,
@@ -129,7 +129,6 @@ class MujocoSim(Node):
         self.create_subscription(JointState, "pma/pressure_command", self._on_command, qos)
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._steady = steady
         self.create_timer(1.0 / get("diagnostics_rate_hz"), self._publish_diagnostics,
                           clock=steady)
         if self.lockstep_mode:
@@ -207,7 +206,8 @@ class MujocoSim(Node):
         if self._finishing():
             return
         self._catch_up()
-        self._publish_state()
+        if self.plant.time_ns != self._last_state_ns:
+            self._publish_state()                   # only states the wall clock has reached
         if self.max_time_ns > 0 and self.plant.time_ns >= self.max_time_ns:
             self._finish(f"reached max_sim_time_s at {self.plant.time:.3f} s")
 
@@ -257,6 +257,7 @@ class MujocoSim(Node):
         other topics go out."""
         plant = self.plant
         t_ns = plant.time_ns
+        self._last_state_ns = t_ns
         stamp = _stamp(t_ns)
         self.pub_clock.publish(ClockMsg(clock=stamp))
         self.pub_joints.publish(self._joint_states_msg())

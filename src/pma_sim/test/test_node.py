@@ -97,17 +97,26 @@ def test_realtime_follows_the_wall_clock_and_survives_bad_commands(ros, tmp_path
     h = Harness("realtime")
     err = str(tmp_path / "sim.err")
     proc = start_sim({"clock_mode": "realtime", "diagnostics_rate_hz": 10.0,
-                      "initial_pressure_pa": 1e5}, err)
+                      "initial_pressure_pa": 1e5, "plant_file": BENCHMARK}, err)
     clock = h.msgs["/clock"]
     try:
         assert h.spin_until(lambda: len(clock) > 0, 30)
+        assert h.spin_until(lambda: h.diag_values(), 5)
+        first, dropped0 = len(clock), float(h.diag_values()["realtime_dropped_s"])
         h.spin_for(1.5)
+        dropped = float(h.diag_values()["realtime_dropped_s"]) - dropped0
         arrivals = h.arrivals["/clock"]
-        rate = (ns(clock[-1].clock) - ns(clock[0].clock)) * 1e-9 / (arrivals[-1] - arrivals[0])
-        assert 0.7 < rate < 1.05, f"simulated s per wall s: {rate}"
-        assert len(h.msgs["joint_states"]) > 0.5 * 500 * 1.5    # published at the IMU rate
+        wall = arrivals[-1] - arrivals[first]
+        rate = (ns(clock[-1].clock) - ns(clock[first].clock)) * 1e-9 / wall
+        # never ahead of the wall clock; behind only by the stalls it reports (busy machine)
+        assert rate < 1.05, f"simulated s per wall s: {rate}"
+        assert rate + dropped / wall > 0.85, f"simulated s per wall s: {rate}, dropped {dropped}"
+        assert rate > 0.5
+        js = h.arrivals["joint_states"]
+        hz = (len(js) - 1) / (js[-1] - js[0])
+        assert 0.5 * 200 < hz < 1.1 * 200, f"joint_states at {hz} Hz"   # the IMU rate
 
-        lsb = 8e5 / 4095
+        lsb = 250.0                                 # the benchmark plant's resolution
         good = np.linspace(1e5, 3e5, 10)
         h.send(good)
         assert h.spin_until(lambda: np.allclose(last_pressure(h), good, atol=lsb), 5)
@@ -127,7 +136,7 @@ def test_realtime_follows_the_wall_clock_and_survives_bad_commands(ros, tmp_path
         high = good.copy()
         high[3] = 5e6
         h.send(high)
-        assert h.spin_until(lambda: last_pressure(h)[3] == 8e5, 5)
+        assert h.spin_until(lambda: abs(last_pressure(h)[3] - 8e5) < 1.0, 5)   # 30 ms lag
         for _ in range(30):                        # paced: the subscription keeps the last 10
             h.send(nan)
             h.spin_for(0.01)

@@ -187,3 +187,28 @@ def test_observing_the_plant_never_changes_its_motion(params):
         b.step(cmd, 2)
         b.end_point(), b.tension, b.muscle_paths(), b.kinetic_energy()   # look at b only
     assert np.array_equal(a.data.qpos, b.data.qpos) and np.array_equal(a.pressure, b.pressure)
+
+
+def test_muscle_is_slack_beyond_its_zero_force_contraction(params, model):
+    plant = Plant(params, PlantConfig())
+    m = plant.muscles
+    fm = params.muscles[0].type.force_model
+    eps0 = fm.zero_force_contraction()
+    l0, lc = m.nominal_length[0], m.connector_length[0]
+    for eps in (eps0 - 0.01, eps0 + 0.01, 0.6, 1.0, 1.5):     # 1.0: no active length left
+        lengths = np.full(10, lc + l0 * (1 - eps))
+        lengths[1:] = plant.data.ten_length[1:]
+        f = m.tension(np.full(10, 5e5), lengths)[0]
+        assert (f > 0) == (eps < eps0), (eps, f)
+
+
+def test_joint_stop_bounds_each_ball_rotation(params):
+    stop = 0.3
+    plant = Plant(params, PlantConfig(joint_stop_rad=stop), 1000.0, initial_pressure_pa=8e5)
+    worst = 0.0
+    for _ in range(1000):
+        plant.step(None, 2)
+        w1, w2 = abs(plant.data.qpos[0]), abs(plant.data.qpos[4])
+        worst = max(worst, 2 * np.arccos(min(1.0, w1)), 2 * np.arccos(min(1.0, w2)))
+    assert stop * 0.9 < worst < stop + 0.03          # reached and held (a stiff soft limit)
+    assert plant.instabilities == 0
