@@ -78,8 +78,8 @@ def _ros_latency(root: str, n: int = 300, trips: int = 20):
     backend = bridge.out.backend
     real_write = backend.write_volts
 
-    def timed_write(volts):
-        real_write(volts)
+    def timed_write(volts, force=False):
+        real_write(volts, force)
         key = round(float(volts[0]) * 1e5)            # the command's tag, in Pa
         if key not in written:
             written[key] = time.perf_counter()

@@ -118,7 +118,7 @@ class BridgeNode(Node):
                                unit=g("modbus_unit"), timeout_s=g("modbus_timeout_s"))
         self.out = ValveOutput(sup, self.cal, backend, self.p_max)
         # The safe state is the first thing any valve sees.
-        if not self.out.write(sup.output):
+        if not self.out.write(sup.output, force=True):
             err = self.out.backend_error
             backend.close()
             raise BackendError(f"cannot write the safe state at start: {err}")

@@ -27,11 +27,12 @@ class ValveOutput:
         self.written = None   # the pressures the valves were last asked for (Pa)
         self.volts = None
 
-    def write(self, pressures) -> bool:
-        """Write pressures (already decided) to the valves; False, the error kept, on failure."""
+    def write(self, pressures, force: bool = False) -> bool:
+        """Write pressures (already decided) to the valves; False, the error kept, on failure.
+        force: every channel, even those the device already holds."""
         volts = self.cal.volts(pressures, self.p_max)
         try:
-            self.backend.write_volts(volts)
+            self.backend.write_volts(volts, force=force)
         except BackendError as exc:
             self.backend_error = str(exc)
             self.backend_errors += 1
@@ -63,9 +64,9 @@ class ValveOutput:
         """Safe state, written and (where the device can be read) read back. Returns
         (pressures, transitions, verified_text)."""
         out = self.sup.shutdown(t, reason)
-        ok = self.write(out)
+        ok = self.write(out, force=True)
         if not ok:
-            ok = self.write(out)   # one retry: this is the last chance
+            ok = self.write(out, force=True)   # one retry: this is the last chance
         text = "written" if ok else f"NOT written: {self.backend_error}"
         if ok and verify:
             try:

@@ -140,3 +140,18 @@ def test_whole_chain_never_exceeds_p_max(tmp_path, cal, model, rng):
         t = 0.001 * (k + 1)
         out.command(rng.normal(0, 2e6, 10), t)
         assert all(0 <= r <= h for r, h in zip(raws(root), top))
+
+
+def test_unchanged_channels_are_not_rewritten(tmp_path, cal, model):
+    root = make_fake_iio(str(tmp_path / "iio"))
+    b = open_iio(cal, model, root)
+    p = model.p_max * 0.3
+    b.write_volts(cal.volts(p, model.p_max))
+    write_iio(root, "out_voltage4_raw", 7)          # a marker: rewritten only if written
+    p2 = p.copy()
+    p2[2] *= 0.5
+    b.write_volts(cal.volts(p2, model.p_max))
+    got = raws(root)
+    assert got[4] == 7 and got[2] == int(round(p2[2] * 1e-5 * 1000 / SCALE16))
+    b.write_volts(cal.volts(p2, model.p_max), force=True)
+    assert raws(root)[4] == int(round(p[4] * 1e-5 * 1000 / SCALE16))

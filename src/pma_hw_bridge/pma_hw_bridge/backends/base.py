@@ -30,7 +30,8 @@ class Backend:
     def has_feedback(self) -> bool:
         return False
 
-    def write_volts(self, volts: np.ndarray) -> None:
+    def write_volts(self, volts: np.ndarray, force: bool = False) -> None:
+        """force: write every channel even where the device already holds the value."""
         raise NotImplementedError
 
     def read_feedback_volts(self) -> Optional[np.ndarray]:

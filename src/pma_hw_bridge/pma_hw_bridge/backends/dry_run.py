@@ -12,7 +12,7 @@ class DryRunBackend(Backend):
         super().__init__(calibration, v_lo, v_hi)
         self.volts = np.array(self.v_lo, dtype=float)
 
-    def write_volts(self, volts) -> None:
+    def write_volts(self, volts, force: bool = False) -> None:
         self.volts = np.clip(np.asarray(volts, dtype=float), self.v_lo, self.v_hi)
         self.writes += 1
 

@@ -178,10 +178,15 @@ class IioBackend(Backend):
             out.append(self._fd_cache[key])
         return out
 
-    def write_volts(self, volts) -> None:
+    def write_volts(self, volts, force: bool = False) -> None:
+        """Write the channels whose code changed (each sysfs write is an I2C/SPI transfer on a
+        real DAC); force: all of them."""
         raw = self.raw_codes(volts)
         fds = self._fds(self._raw_paths, os.O_WRONLY)
-        for path, fd, r in zip(self._raw_paths, fds, raw):
+        last = self._last_raw
+        for k, (path, fd, r) in enumerate(zip(self._raw_paths, fds, raw)):
+            if not force and last is not None and last[k] == r:
+                continue
             try:
                 # Truncate + write at 0 = `echo r > out_voltageN_raw` (sysfs accepts both).
                 os.ftruncate(fd, 0)

@@ -90,7 +90,8 @@ class ModbusBackend(Backend):
             raise BackendError(f"{self.where}: {what}: device answered {rr}")
         return rr
 
-    def write_volts(self, volts) -> None:
+    def write_volts(self, volts, force: bool = False) -> None:
+        # Always all registers: the periodic write is also the module's fieldbus heartbeat.
         c = self.counts(volts)
         for start, idx in self._out_runs:
             self._call(f"write holding registers {start}..{start + len(idx) - 1}",
