@@ -120,6 +120,7 @@ class NodeProcess:
         self.returncode: Optional[int] = None
         self.stop_sent_at: Optional[float] = None
         self.injected = False   # killed by LaunchRunner.kill()
+        self.reported = False   # its exit has been handled by the runner
         self._pump: Optional[threading.Thread] = None
         self._log = None
 
@@ -131,6 +132,7 @@ class NodeProcess:
         self.returncode = None
         self.stop_sent_at = None
         self.injected = False
+        self.reported = False
         if log_dir:
             os.makedirs(log_dir, exist_ok=True)
             path = os.path.join(log_dir, self.name.replace("/", "__") + ".log")
@@ -209,6 +211,7 @@ class LaunchRunner:
         self._done = threading.Event()
         self._stop_started: Optional[float] = None
         self._stage = 0   # 0 running, 1 SIGINT sent, 2 SIGTERM sent, 3 SIGKILL sent
+        self._first_signal = signal.SIGINT
         self._monitor: Optional[threading.Thread] = None
 
     # ------------------------------------------------------------------------- API
@@ -253,7 +256,9 @@ class LaunchRunner:
     def stop(self, reason: str = "stop requested") -> int:
         """Stop every node cleanly (SIGINT, SIGTERM, SIGKILL) and return the exit code."""
         self.request_stop(reason)
-        if self._monitor is not None:
+        if self._monitor is None:  # never started
+            self._done.set()
+        else:
             self._done.wait()
             self._monitor.join()
         return self.returncode
@@ -332,16 +337,17 @@ class LaunchRunner:
             with self._lock:
                 stopping = self._stop_requested.is_set()
                 for proc in self.processes:
-                    if proc.popen is None or proc.returncode is not None:
+                    if proc.popen is None or proc.reported:
                         continue
                     code = proc.poll()
                     if code is None:
                         continue
+                    proc.reported = True
                     self._on_exit(proc, code, stopping)
                     stopping = self._stop_requested.is_set()
                 if self._stop_requested.is_set():
                     self._advance_stop()
-                running = [p for p in self.processes if p.poll() is None]
+                running = [p for p in self.processes if p.popen is not None and not p.reported]
                 if not running:
                     if not self._stop_requested.is_set():
                         self.shutdown_reason = "all nodes have exited"
@@ -392,7 +398,7 @@ class LaunchRunner:
         if self._stage == 0:
             self._stop_started = now
             self._stage = 1
-            sig = getattr(self, "_first_signal", signal.SIGINT)
+            sig = self._first_signal
             self.log(f"stopping ({self.shutdown_reason}): sending {signal.Signals(sig).name}")
             for proc in self.processes:
                 if proc.poll() is None:

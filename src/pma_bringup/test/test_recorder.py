@@ -260,3 +260,25 @@ def test_max_duration_ends_with_a_complete_bag(tmp_path, graph):
     assert topics <= {"/diagnostics"}
     with bag.Reader(str(out)) as r:
         assert [c.topic for c in r.connections] == ["/diagnostics"]
+
+
+def test_sigterm_finalizes_too(tmp_path, graph):
+    node, ex, env = graph
+    pubs = publishers(node)
+    out = tmp_path / "term"
+    rec = start_recorder(env, f"output_dir:={out}", "topics:=[joint_states]")
+    try:
+        assert wait_for(lambda: pubs["joint_states"].get_subscription_count() >= 1, ex)
+        time.sleep(0.5)
+        for i in range(50):
+            pubs["joint_states"].publish(joint_state(i, node.get_clock().now().to_msg()))
+            time.sleep(0.002)
+        time.sleep(0.2)
+        rec.send_signal(signal.SIGTERM)
+        _, stderr = rec.communicate(timeout=15)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+    assert rec.returncode == 0, stderr
+    assert not [f for f in os.listdir(out) if f.startswith(".partial")]
+    assert [m.position[0] for _, _, m in read_all_mcap(out)] == [float(i) for i in range(50)]

@@ -1,0 +1,290 @@
+"""pma-experiment: the paper's experiments end to end, on the simulator in lockstep.
+
+For each scenario: plan once (the planner's core, the same settings the planner node gets), then
+for each controller: launch sim.launch.yaml in lockstep on the given plant with a per-run
+parameters file, record a bag, stop; compute every metric from the bag alone (ground truth
+against the recorded reference), write results.json, report.md and figures.
+"""
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import tempfile
+import threading
+import time
+from typing import Dict, List, Optional
+
+import numpy as np
+import yaml
+
+from pma_description import ShoulderModel
+from pma_description.testing import free_domain_id
+
+from .bag_series import read_run
+from .metrics import run_metrics
+from .report import comparison_rows, markdown_table, plot_circle_run, plot_joint_run, \
+    write_report
+
+SCENARIOS = ("joint_sine", "circle")
+CONTROLLERS = ("ctc", "fuzzy")
+
+
+class ExperimentError(RuntimeError):
+    pass
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="pma-experiment", description=__doc__.splitlines()[0])
+    p.add_argument("--scenario", choices=SCENARIOS + ("all",), default="all")
+    p.add_argument("--controller", choices=CONTROLLERS + ("all",), default="all")
+    p.add_argument("--plant", default=None,
+                   help="plant file (YAML); default: pma_bringup's config/plant_benchmark.yaml")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--duration-s", type=float, default=None,
+                   help="steady part of each run after the lead-in (s); default: one circle "
+                        "period / three joint-sine periods (12 s)")
+    p.add_argument("--circle-radius-mm", type=float, default=None)
+    p.add_argument("--period-s", type=float, default=None, help="circle period (s)")
+    p.add_argument("--amplitude-deg", type=float, default=None, help="joint-sine amplitude")
+    p.add_argument("--method", choices=("ga", "dls"), default=None,
+                   help="inverse kinematics of the circle (default: the planner's, ga)")
+    p.add_argument("--timeout-s", type=float, default=600.0,
+                   help="wall-clock limit of one run")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    return p
+
+
+def _share(pkg: str) -> str:
+    from ament_index_python.packages import get_package_share_directory
+    return get_package_share_directory(pkg)
+
+
+def prepare_out_dir(path: str) -> str:
+    path = os.path.abspath(path)
+    try:
+        os.makedirs(path, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".write_test_"):
+            pass
+    except OSError as exc:
+        raise ExperimentError(f"output directory {path} is not writable: {exc}") from None
+    free = shutil.disk_usage(path).free
+    if free < 200 * 2 ** 20:
+        raise ExperimentError(f"output directory {path}: only {free / 2 ** 20:.0f} MiB free, "
+                              "need at least 200 MiB for the bags")
+    return path
+
+
+def planner_settings(args, scenario: str) -> Dict[str, object]:
+    """The planner settings of a run: its defaults (config/planner.yaml) plus the CLI's."""
+    from pma_planner.config import load_config
+    over: Dict[str, object] = {"scenario": scenario}
+    if args.duration_s is not None:
+        over["duration_s"] = float(args.duration_s)
+    if args.circle_radius_mm is not None:
+        over["circle_radius_m"] = args.circle_radius_mm * 1e-3
+    if args.period_s is not None:
+        over["period_s"] = float(args.period_s)
+        if args.duration_s is None and scenario == "circle":
+            over["duration_s"] = float(args.period_s)
+    if args.amplitude_deg is not None:
+        over["amplitude_rad"] = float(np.deg2rad(args.amplitude_deg))
+    if args.method is not None:
+        over["method"] = args.method
+    cfg = load_config().with_(**over).validate()
+    return cfg
+
+
+class Progress:
+    """A one-line progress display fed by the simulator's /clock (in its own DDS context)."""
+
+    def __init__(self, domain_id: int, label: str, total_s: float, enabled: bool):
+        self.label, self.total, self.enabled = label, total_s, enabled
+        self.sim_time = 0.0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, args=(domain_id,), daemon=True)
+
+    def start(self):
+        if self.enabled:
+            self._thread.start()
+        return self
+
+    def _run(self, domain_id: int):
+        import rclpy
+        from rosgraph_msgs.msg import Clock
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=domain_id)
+        node = rclpy.create_node("experiment_progress", context=ctx)
+        node.create_subscription(Clock, "/clock", self._on_clock, 10)
+        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        t0, last = time.monotonic(), 0.0
+        while not self._stop.is_set():
+            ex.spin_once(timeout_sec=0.1)
+            now = time.monotonic()
+            if now - last > 0.5:
+                last = now
+                frac = min(self.sim_time / self.total, 1.0) if self.total > 0 else 0.0
+                bar = "#" * int(30 * frac)
+                rate = self.sim_time / max(now - t0, 1e-9)
+                sys.stderr.write(f"\r  {self.label:<18} [{bar:<30}] {self.sim_time:5.1f}/"
+                                 f"{self.total:.1f} s sim ({rate:.1f}x)")
+                sys.stderr.flush()
+        node.destroy_node()
+        ex.shutdown()
+        ctx.try_shutdown()
+
+    def _on_clock(self, msg):
+        self.sim_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
+
+    def stop(self):
+        if self.enabled and self._thread.is_alive():
+            self._stop.set()
+            self._thread.join(timeout=5)
+            sys.stderr.write("\n")
+
+
+def write_run_params(path: str, cfg, law: str, plant: str, sim_time_s: float,
+                     trajectory_csv: str) -> str:
+    planner = {k: getattr(cfg, k) for k in cfg.__dataclass_fields__}
+    planner["trajectory_file"] = trajectory_csv
+    data = {
+        "planner": {"ros__parameters": planner},
+        "controller": {"ros__parameters": {"law": law}},
+        "mujoco_sim": {"ros__parameters": {"plant_file": plant, "max_sim_time_s": sim_time_s}},
+    }
+    with open(path, "w", encoding="utf-8") as f:
+        yaml.safe_dump(data, f, sort_keys=False)
+    return path
+
+
+def run_graph(out_dir: str, name: str, params_file: str, sim_time_s: float, timeout_s: float,
+              quiet: bool) -> str:
+    """Launch sim.launch.yaml for one run; returns the bag directory."""
+    from .launch_runner import LaunchRunner
+    bag = os.path.join(out_dir, name)
+    if os.path.exists(bag):
+        shutil.rmtree(bag)
+    domain = free_domain_id()
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain))
+    log_dir = os.path.join(out_dir, "logs", name)
+    os.makedirs(log_dir, exist_ok=True)
+    runner = LaunchRunner("sim.launch.yaml", {"bag": bag, "overrides": params_file},
+                          package="pma_bringup", env=env, log_dir=log_dir,
+                          echo=(lambda line: None) if not quiet else None)
+    progress = Progress(domain, name, sim_time_s, not quiet).start()
+    try:
+        code = runner.run(timeout=timeout_s)
+    finally:
+        progress.stop()
+    if runner.timed_out:
+        raise ExperimentError(f"run {name} did not finish within {timeout_s:.0f} s (logs: "
+                              f"{log_dir})")
+    if code != 0:
+        died = ", ".join(str(f) for f in runner.failures) or f"exit code {code}"
+        raise ExperimentError(f"run {name} failed: {died} (logs: {log_dir})")
+    return bag
+
+
+def evaluate(bag: str, model: ShoulderModel, lead_in_s: float) -> (dict, dict):
+    """Metrics and plotted series of one run, from its bag alone."""
+    from pma_control.reference import trajectory_from_points
+    names = list(model.joint_names)
+    s = read_run(bag, model.muscle_names, names)
+    ref = s.reference
+    traj = trajectory_from_points(
+        ref.joint_names,
+        [(p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec, p.positions, p.velocities,
+          p.accelerations) for p in ref.points], names)
+    if len(s.t_cmd) == 0:
+        raise ExperimentError(f"{bag}: no pressure commands recorded")
+    t0 = float(s.t_cmd[0])          # lockstep: the controller's first step starts the reference
+    keep = (s.t_truth >= t0) & (s.t_truth <= t0 + traj.duration)
+    t = s.t_truth[keep] - t0
+    q_act = s.q_truth[keep]
+    q_ref = np.array([traj.sample(tt)[0] for tt in t])
+    # End point: the simulator's ground truth at the same stamps against the reference's FK.
+    idx = np.searchsorted(s.t_end, s.t_truth[keep])
+    idx = np.clip(idx, 0, len(s.t_end) - 1)
+    p_act = s.p_end[idx]
+    p_ref = model.end_points(q_ref)
+    metrics = run_metrics(names, t, q_act, q_ref, p_act, p_ref, lead_in_s, s.pressures,
+                          model.p_max)
+    series = {"t": t, "q_act": q_act, "q_ref": q_ref, "p_act": p_act, "p_ref": p_ref,
+              "lead_in_s": lead_in_s}
+    return metrics, series
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return _main(args)
+    except ExperimentError as exc:
+        print(f"pma-experiment: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _main(args) -> int:
+    from pma_planner.output import write_outputs, write_csv
+    from pma_planner.plan import PlanningError, plan
+    from pma_sim.plant_file import load_plant
+
+    out = prepare_out_dir(args.out)
+    plant = os.path.abspath(args.plant or os.path.join(_share("pma_bringup"), "config",
+                                                       "plant_benchmark.yaml"))
+    try:
+        load_plant(plant)
+    except (OSError, ValueError) as exc:
+        raise ExperimentError(f"plant file: {exc}") from None
+    scenarios = SCENARIOS if args.scenario == "all" else (args.scenario,)
+    controllers = CONTROLLERS if args.controller == "all" else (args.controller,)
+    model = ShoulderModel.load()
+    runs: List[dict] = []
+    started = time.monotonic()
+    for scenario in scenarios:
+        cfg = planner_settings(args, scenario)
+        print(f"planning {scenario} ({cfg.method if scenario == 'circle' else 'analytic'})...",
+              flush=True)
+        try:
+            result = plan(cfg, model)
+        except PlanningError as exc:
+            raise ExperimentError(f"planning {scenario}: {exc}") from None
+        plan_dir = os.path.join(out, f"plan_{scenario}")
+        os.makedirs(plan_dir, exist_ok=True)
+        write_outputs(result, plan_dir)
+        csv = write_csv(result, os.path.join(plan_dir, "trajectory.csv"))
+        print(result.error_table(), flush=True)
+        sim_time = float(result.t[-1]) + 0.2     # the reference, then a short hold at its end
+        for law in controllers:
+            name = f"{scenario}_{law}"
+            params = write_run_params(os.path.join(out, f"{name}_params.yaml"), cfg, law,
+                                      plant, sim_time, csv)
+            print(f"running {name} ({sim_time:.1f} s simulated, lockstep)", flush=True)
+            bag = run_graph(out, name, params, sim_time, args.timeout_s, args.quiet)
+            metrics, series = evaluate(bag, model, result.steady_start_s)
+            fig = f"{name}.png"
+            if scenario == "joint_sine":
+                plot_joint_run(os.path.join(out, fig), f"{scenario} / {law}", series,
+                               model.joint_names)
+            else:
+                plot_circle_run(os.path.join(out, fig), f"{scenario} / {law}", series)
+            runs.append({"scenario": scenario, "controller": law,
+                         "plant": os.path.basename(plant),
+                         "duration_s": float(series["t"][-1]) if len(series["t"]) else 0.0,
+                         "bag": name, **metrics, "figure": fig,
+                         "planning": result.summary()})
+    results = {"runs": runs, "wall_time_s": time.monotonic() - started}
+    with open(os.path.join(out, "results.json"), "w", encoding="utf-8") as f:
+        json.dump(results, f, indent=2)
+    report = write_report(out, results, notes=[])
+    print()
+    print(markdown_table(["run", "figure", "this stack", "paper", "at least as good"],
+                         comparison_rows(runs)))
+    print(f"\nresults: {os.path.join(out, 'results.json')}\nreport:  {report}")
+    print(f"wall time: {results['wall_time_s']:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
