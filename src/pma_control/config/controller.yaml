@@ -1,0 +1,31 @@
+# Defaults of the `controller` node (pma_control). Descriptions and ranges: controller_node.PARAMS.
+# Joint order of every array: scapula_x, scapula_y, scapula_z, humerus_x, humerus_y, humerus_z.
+controller:
+  ros__parameters:
+    law: fuzzy                    # ctc (Eq. 20) | fuzzy (Eq. 23-25)
+    rate_hz: 500.0
+    trigger: timer                # timer | joint_states (lockstep)
+    # Gains for e = q_d - q (the paper's negative Eq. 21-22 map to positive values here).
+    # kp = wn^2, kd = 2 zeta wn, zeta = 1.2, wn = 28.3 rad/s: the largest wn (rounded down) whose
+    # phase margin stays >= 30 deg over the fuzzy +-30 % range behind the 5 ms + 6 ms the lag
+    # compensation leaves (laws.design_gains; derivation and checks in laws.py).
+    kp: [800.0, 800.0, 800.0, 800.0, 800.0, 800.0]
+    kd: [68.0, 68.0, 68.0, 68.0, 68.0, 68.0]
+    fuzzy:
+      # laws.derive_fuzzy_factors(kp, kd): ke = 6 / 1 deg, kec = ke / sqrt(kp),
+      # sp = 0.3 kp / 3, sd = 0.3 kd / 3 (the fuzzy outputs move the gains by at most 30 %).
+      ke: [343.775, 343.775, 343.775, 343.775, 343.775, 343.775]
+      kec: [12.1543, 12.1543, 12.1543, 12.1543, 12.1543, 12.1543]
+      sp: [80.0, 80.0, 80.0, 80.0, 80.0, 80.0]
+      sd: [6.8, 6.8, 6.8, 6.8, 6.8, 6.8]
+    lag_compensation:
+      # Lead (valve_lag_s s + 1) / (filter_s s + 1) on the pressure commands: cancels the valves'
+      # first-order lag (identify it on the rig; 0 disables), leaving filter_s instead.
+      valve_lag_s: 0.03
+      filter_s: 0.005
+    pretension_n: 0.0             # 0: the shoulder model's pretension_n (config/shoulder.yaml)
+    allocation_solver: active_set # active_set | proxsuite
+    joint_state_timeout_s: 0.1
+    best_effort_qos: false
+    params_file: ""               # empty: pma_description's installed shoulder.yaml
+    diagnostics_period_s: 1.0

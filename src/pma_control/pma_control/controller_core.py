@@ -1,0 +1,205 @@
+"""One controller step: reference sample, control law, muscle force allocation, pressures.
+
+    core = ControllerCore(ShoulderModel.load(), config)
+    core.set_reference(trajectory, start_time=None)     # None: starts at the next step
+    command = core.step(t, q, qd)
+
+`step` never raises on bad input: a state that cannot be used (wrong size, NaN/inf, beyond
+physical bounds) gives back the last safe command or, before any, the pretension, and is counted
+in `rejections`. The pressures of every command lie in [0, p_max] per muscle.
+"""
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field, replace
+from typing import Optional
+
+import numpy as np
+
+from .allocation import MuscleAllocator
+from .fuzzy import PaperFuzzySystem
+from .laws import FuzzyFactors, FuzzyTuner, LagCompensator
+from .muscles import MuscleEvaluator
+from .reference import Trajectory
+
+#: Joint states beyond these are rejected as physically impossible (the shoulder's box is ~12 deg).
+MAX_ABS_ANGLE_RAD = math.pi
+MAX_ABS_RATE_RAD_S = 50.0
+LAWS = ("ctc", "fuzzy")
+
+
+@dataclass
+class ControllerConfig:
+    law: str                   # "ctc" (Eq. 20) or "fuzzy" (Eq. 23-25)
+    kp: np.ndarray             # (6,) 1/s^2, positive, e = q_d - q
+    kd: np.ndarray             # (6,) 1/s
+    factors: FuzzyFactors      # per-joint quantization and output scale factors
+    pretension_n: float        # target tension; <= 0: the shoulder model's pretension_n
+    valve_lag_s: float         # valve lag the pressures' lead filter cancels (0: none)
+    lag_filter_s: float        # the lag it leaves instead
+    allocation_solver: str = "active_set"
+
+    def validated(self) -> "ControllerConfig":
+        if self.law not in LAWS:
+            raise ValueError(f"law {self.law!r}: must be one of {LAWS}")
+        arrays = {"kp": self.kp, "kd": self.kd, "factors.ke": self.factors.ke,
+                  "factors.kec": self.factors.kec, "factors.sp": self.factors.sp,
+                  "factors.sd": self.factors.sd}
+        for name, value in arrays.items():
+            arr = np.asarray(value, dtype=float)
+            if arr.shape != (6,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+                raise ValueError(f"{name} must be 6 finite values >= 0, got {value!r}")
+        return replace(self, kp=np.asarray(self.kp, float), kd=np.asarray(self.kd, float),
+                       factors=FuzzyFactors(*(np.asarray(v, float) for v in (
+                           self.factors.ke, self.factors.kec, self.factors.sp, self.factors.sd))))
+
+
+@dataclass
+class Command:
+    t: float                   # the step's time (s)
+    status: str                # "track", "pretension" or "hold"
+    torque: np.ndarray         # (6,) demanded joint torque (N m); for pretension: produced
+    tensions: np.ndarray       # (10,) N
+    pressures: np.ndarray      # (10,) Pa, in [0, p_max], lead-filtered against the valve lag
+    kp: np.ndarray             # (6,) gains in use
+    kd: np.ndarray
+    residual: np.ndarray = field(default_factory=lambda: np.zeros(6))   # unreached torque, N m
+    saturated: np.ndarray = field(default_factory=lambda: np.zeros(2, dtype=bool))
+    at_max: np.ndarray = field(default_factory=lambda: np.zeros(10, dtype=bool))
+    reason: str = ""           # why a hold happened
+
+
+class ControllerCore:
+    def __init__(self, model, config: ControllerConfig):
+        self.model = model
+        self.muscles = MuscleEvaluator(model)
+        self.p_max = self.muscles.p_max
+        self.fuzzy = PaperFuzzySystem()
+        self._pin_model, self._pin_data = model.pinocchio
+        import pinocchio
+        self._crba = pinocchio.crba
+        self._nle = pinocchio.nonLinearEffects
+        self.reference: Optional[Trajectory] = None
+        self._start: Optional[float] = None
+        self.rejections = Counter()
+        self.stats = Counter()                  # steps, saturated steps per hinge, holds
+        self.last_safe: Optional[Command] = None
+        self.configure(config)
+
+    # --------------------------------------------------------------------------- configuration
+    def configure(self, config: ControllerConfig) -> None:
+        """Apply a (new) configuration; raises ValueError, leaving the old one, if invalid."""
+        config = config.validated()
+        pre = config.pretension_n if config.pretension_n > 0 else self.model.params.pretension_n
+        allocator = MuscleAllocator(self.muscles.hinge_slices, self.model.params.min_tension_n,
+                                    np.full(self.model.n_muscles, float(pre)),
+                                    self.muscles.evaluate(np.zeros(6)), config.allocation_solver)
+        compensator = LagCompensator(config.valve_lag_s, config.lag_filter_s)
+        self.config = config
+        self.compensator = compensator
+        self.pretension = float(pre)
+        self.tuner = FuzzyTuner(config.factors, self.fuzzy)
+        self.allocator = allocator
+
+    def set_reference(self, trajectory: Trajectory, start_time: Optional[float] = None) -> None:
+        """A new reference; start_time None: it starts at the next step's time."""
+        if trajectory.positions.shape[1] != 6:
+            raise ValueError("the reference must have 6 joints")
+        self.reference = trajectory
+        self._start = start_time
+        self.compensator.reset()
+
+    @property
+    def has_reference(self) -> bool:
+        return self.reference is not None
+
+    def reference_time(self, t: float) -> Optional[float]:
+        return None if self._start is None else t - self._start
+
+    # ---------------------------------------------------------------------------------- steps
+    def check_state(self, q, qd) -> Optional[str]:
+        """None if (q, qd) can be used, else the rejection reason."""
+        if q.shape != (6,) or qd.shape != (6,):
+            return "wrong_size"
+        # one comparison each catches NaN (compares False), inf and out-of-range values
+        if np.abs(q).max() <= MAX_ABS_ANGLE_RAD and np.abs(qd).max() <= MAX_ABS_RATE_RAD_S:
+            return None
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            return "non_finite"
+        return "out_of_range"
+
+    def step(self, t: float, q, qd) -> Command:
+        """The command for state (q, qd) at time t (s): tracking, pretension or hold."""
+        try:
+            q = np.asarray(q, dtype=float)
+            qd = np.asarray(qd, dtype=float)
+        except (TypeError, ValueError):
+            return self.hold(t, "wrong_type")
+        if not math.isfinite(t):
+            return self.hold(t, "non_finite_time")
+        reason = self.check_state(q, qd)
+        if reason is not None:
+            return self.hold(t, reason)
+        if self.reference is None:
+            return self.pretension_command(t, q)
+        if self._start is None:
+            self._start = t
+        q_d, qd_d, qdd_d = self.reference.sample(t - self._start)
+        e = q_d - q
+        e_dot = qd_d - qd
+        cfg = self.config
+        if cfg.law == "fuzzy":
+            kp, kd, _, _ = self.tuner.gains(e, e_dot, cfg.kp, cfg.kd)
+        else:
+            kp, kd = cfg.kp, cfg.kd
+        mass = self._crba(self._pin_model, self._pin_data, q)
+        bias = self._nle(self._pin_model, self._pin_data, q, qd)
+        torque = mass @ (qdd_d + kd * e_dot + kp * e) + bias          # Eq. 20 / Eq. 25
+        if not np.all(np.isfinite(torque)):
+            return self.hold(t, "non_finite_torque")
+        state = self.muscles.evaluate(q)
+        alloc = self.allocator.allocate(torque, state)
+        # the valves' lag is cancelled on what they receive: the pressures
+        pressures = self.compensator.apply(
+            t, self.muscles.pressures(alloc.tensions, state.contractions))
+        pressures = self._clamp(pressures)
+        self.stats["steps"] += 1
+        if alloc.saturated[0]:
+            self.stats["saturated_hinge1"] += 1
+        if alloc.saturated[1]:
+            self.stats["saturated_hinge2"] += 1
+        if not alloc.converged:
+            self.stats["allocation_not_converged"] += 1
+        cmd = Command(t, "track", torque, alloc.tensions, pressures, kp, kd, alloc.residual,
+                      alloc.saturated, alloc.at_max)
+        self.last_safe = cmd
+        return cmd
+
+    def pretension_command(self, t: float, q=None) -> Command:
+        """Every muscle at the pretension (within its reach) at configuration q (home if None)."""
+        q = np.zeros(6) if q is None else np.asarray(q, dtype=float)
+        state = self.muscles.evaluate(q)
+        lower, upper = self.allocator.bounds(state.f_max)
+        tensions = np.minimum(np.maximum(self.allocator.f_pre, lower), upper)
+        torque = state.torque_map @ tensions
+        pressures = self._clamp(self.muscles.pressures(tensions, state.contractions))
+        cmd = Command(t, "pretension", torque, tensions, pressures, self.config.kp,
+                      self.config.kd)
+        self.last_safe = cmd
+        return cmd
+
+    def hold(self, t: float, reason: str) -> Command:
+        """The last safe command (or the pretension at home), re-stamped; counts the reason."""
+        self.rejections[reason] += 1
+        self.stats["holds"] += 1
+        if self.last_safe is None:
+            self.pretension_command(t)
+        return replace(self.last_safe, t=t, status="hold", reason=reason)
+
+    def count_rejection(self, reason: str) -> None:
+        """A rejection found outside the core (message names, stale stamps, bad references)."""
+        self.rejections[reason] += 1
+
+    def _clamp(self, pressures) -> np.ndarray:
+        p = np.where(np.isfinite(pressures), pressures, 0.0)
+        return np.minimum(np.maximum(p, 0.0), self.p_max)

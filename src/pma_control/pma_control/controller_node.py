@@ -1,0 +1,311 @@
+"""The `controller` node: a thin ROS shell around ControllerCore (docs/interfaces.md).
+
+Subscribes `joint_states` and `reference_trajectory`; publishes `joint_torque_command`,
+`pma/tension_command`, `pma/pressure_command` (JointState, names declared) and `/diagnostics`.
+
+- trigger `timer`: steps at `rate_hz` on the node clock (use_sim_time works) with the latest joint
+  state; before a reference it holds the pretension pressures; when the joint states are stale
+  (older than `joint_state_timeout_s`) it holds the last safe command. A steady-clock watchdog
+  does the same if the node clock stops (a simulator that died with /clock).
+- trigger `joint_states` (lockstep): answers each joint state with exactly one command stamped
+  with that state's stamp (a state it rejects gets the held command); nothing before a reference.
+
+Bad input (NaN/inf, unknown/missing names, wrong sizes, stale or future stamps, a reference with
+wrong joint names) never kills the node: it is counted in diagnostics, logged (throttled), and
+the command holds its last safe value or the pretension.
+"""
+
+import math
+import time
+from collections import deque
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.time import Time
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from pma_description import JOINT_NAMES, ShoulderModel
+from pma_description.ros_common import (LATCHED_QOS, MessageError, ParamSpec, ThrottledLogger,
+                                        check_param, declare_parameters, diagnostic,
+                                        diagnostic_array, joint_state_msg, main_for,
+                                        make_param_validator, named_values, state_qos)
+
+from .controller_core import LAWS, ControllerConfig, ControllerCore
+from .laws import FuzzyFactors
+from .reference import TrajectoryError, trajectory_from_points
+
+PACKAGE = "pma_control"
+CONFIG = "controller.yaml"
+_GAINS = ("kp", "kd", "fuzzy.ke", "fuzzy.kec", "fuzzy.sp", "fuzzy.sd")
+
+PARAMS = [
+    ParamSpec("law", "Control law: ctc (computed torque, Eq. 20) or fuzzy (fuzzy torque, "
+              "Eq. 23-25)", choices=LAWS),
+    ParamSpec("rate_hz", "Control rate in trigger 'timer' (node clock)", range=(1.0, 5000.0),
+              read_only=True),
+    ParamSpec("trigger", "timer: step at rate_hz; joint_states: answer each joint state with one "
+              "command stamped with its stamp (lockstep, docs/interfaces.md)",
+              choices=("timer", "joint_states"), read_only=True),
+    ParamSpec("kp", "Proportional gain per joint (1/s^2), e = q_d - q; the paper's negative "
+              "Eq. 21-22 gains are their magnitudes here", range=(0.0, 1e5)),
+    ParamSpec("kd", "Derivative gain per joint (1/s)", range=(0.0, 1e4)),
+    ParamSpec("fuzzy.ke", "Quantization factor per joint: error (rad) -> E (1/rad)",
+              range=(0.0, 1e6)),
+    ParamSpec("fuzzy.kec", "Quantization factor per joint: error rate (rad/s) -> EC (s/rad)",
+              range=(0.0, 1e6)),
+    ParamSpec("fuzzy.sp", "Output scale per joint: one fuzzy unit of dKp -> Kp change (1/s^2)",
+              range=(0.0, 1e5)),
+    ParamSpec("fuzzy.sd", "Output scale per joint: one fuzzy unit of dKd -> Kd change (1/s)",
+              range=(0.0, 1e4)),
+    ParamSpec("lag_compensation.valve_lag_s", "First-order valve lag (s) that a lead filter on "
+              "the pressure commands cancels; 0: no compensation", range=(0.0, 1.0)),
+    ParamSpec("lag_compensation.filter_s", "Lag the lead filter leaves instead (s); its high-"
+              "frequency gain is valve_lag_s / filter_s", range=(0.0005, 1.0)),
+    ParamSpec("pretension_n", "Tension (N) held before a reference and aimed at by the "
+              "allocation; 0: the shoulder model's pretension_n", range=(0.0, 1000.0)),
+    ParamSpec("allocation_solver", "Muscle force allocation QP solver: active_set (exact, "
+              "fast) or proxsuite", choices=("active_set", "proxsuite")),
+    ParamSpec("joint_state_timeout_s", "Joint states older than this are stale (s)",
+              range=(0.001, 60.0)),
+    ParamSpec("best_effort_qos", "Best-effort QoS on joint_states and the command topics",
+              read_only=True),
+    ParamSpec("params_file", "Shoulder parameters YAML; empty: pma_description's default",
+              read_only=True),
+    ParamSpec("diagnostics_period_s", "Period of /diagnostics (steady clock, s)",
+              range=(0.01, 60.0), read_only=True),
+]
+
+
+class ControllerNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("controller", **kwargs)
+        declare_parameters(self, PARAMS, PACKAGE, CONFIG)
+        self._specs = {s.name: s for s in PARAMS}
+        p = {s.name: self.get_parameter(s.name).value for s in PARAMS}
+        self.model = ShoulderModel.load(p["params_file"] or None)
+        self.core = ControllerCore(self.model, self._config(p))
+        self.trigger = p["trigger"]
+        self.timeout_ns = int(p["joint_state_timeout_s"] * 1e9)
+        self.log = ThrottledLogger(self.get_logger(), 1.0)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.muscle_names = list(self.model.muscle_names)
+
+        qos = state_qos(bool(p["best_effort_qos"]))
+        self.pub_torque = self.create_publisher(JointState, "joint_torque_command", qos)
+        self.pub_tension = self.create_publisher(JointState, "pma/tension_command", qos)
+        self.pub_pressure = self.create_publisher(JointState, "pma/pressure_command", qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(JointState, "joint_states", self._on_joint_state, qos)
+        self.create_subscription(JointTrajectory, "reference_trajectory", self._on_reference,
+                                 LATCHED_QOS)
+
+        self.state = None            # (q, qd, stamp_ns) of the latest valid joint state
+        self._state_wall = None      # steady time of its receipt
+        self._last_pub_wall = time.monotonic()
+        self._last = None            # the last published command
+        self._step_us = deque(maxlen=2000)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        if self.trigger == "timer":
+            self.create_timer(1.0 / p["rate_hz"], self._on_timer)
+            watch = min(max(p["joint_state_timeout_s"] / 2.0, 0.005), 0.5)
+            self.create_timer(watch, self._on_watchdog, clock=steady)
+        self.create_timer(p["diagnostics_period_s"], self._publish_diagnostics, clock=steady)
+        self.get_logger().info(
+            f"controller: law {p['law']}, trigger {self.trigger}, shoulder "
+            f"{self.model.params.source}, pretension {self.core.pretension:g} N")
+
+    # ------------------------------------------------------------------------- parameters
+    def _config(self, p) -> ControllerConfig:
+        for name in _GAINS:
+            if len(p[name]) != 6:
+                raise ValueError(f"parameter '{name}' must have 6 values {JOINT_NAMES}, "
+                                 f"got {len(p[name])}")
+        return ControllerConfig(
+            law=p["law"], kp=np.array(p["kp"], float), kd=np.array(p["kd"], float),
+            factors=FuzzyFactors(*(np.array(p[n], float) for n in _GAINS[2:])),
+            pretension_n=float(p["pretension_n"]),
+            valve_lag_s=float(p["lag_compensation.valve_lag_s"]),
+            lag_filter_s=float(p["lag_compensation.filter_s"]),
+            allocation_solver=p["allocation_solver"])
+
+    def _on_set_parameters(self, params):
+        result = make_param_validator(PARAMS)(params)
+        if not result.successful:
+            return result
+        values = {s.name: self.get_parameter(s.name).value for s in PARAMS}
+        for param in params:
+            values[param.name] = param.value
+        try:
+            for name in _GAINS:
+                check_param(self._specs[name], values[name])
+            self.core.configure(self._config(values))
+        except (ValueError, TypeError) as exc:
+            result.successful = False
+            result.reason = str(exc)
+            return result
+        if any(param.name == "joint_state_timeout_s" for param in params):
+            self.timeout_ns = int(values["joint_state_timeout_s"] * 1e9)
+        return result
+
+    # -------------------------------------------------------------------------- callbacks
+    def _reject(self, reason: str, text: str) -> None:
+        self.core.count_rejection(reason)
+        self.log.error(reason, f"rejected: {text}")
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        stamp_ns = Time.from_msg(msg.header.stamp).nanoseconds
+        state = self._parse_state(msg, stamp_ns)
+        if state is not None:
+            self.state = state
+            self._state_wall = time.monotonic()
+        if self.trigger != "joint_states" or not self.core.has_reference:
+            return
+        if state is None:
+            cmd = self.core.hold(stamp_ns * 1e-9, "rejected_joint_state")
+        else:
+            cmd = self._timed_step(stamp_ns * 1e-9, state[0], state[1])
+        self._publish(cmd, msg.header.stamp)
+
+    def _parse_state(self, msg: JointState, stamp_ns: int):
+        """(q, qd, stamp_ns), or None after counting and logging why not."""
+        try:
+            q = named_values(msg, "position", JOINT_NAMES)
+            qd = named_values(msg, "velocity", JOINT_NAMES)
+        except MessageError as exc:
+            reason = "joint_state_" + _reason_key(str(exc))
+            self._reject(reason, f"joint_states: {exc}")
+            return None
+        now_ns = self.get_clock().now().nanoseconds
+        if stamp_ns < now_ns - self.timeout_ns:
+            self._reject("joint_state_stale", f"joint_states stamped {(now_ns - stamp_ns) * 1e-9:.3f}"
+                         " s in the past (joint_state_timeout_s "
+                         f"{self.timeout_ns * 1e-9:g})")
+            return None
+        if stamp_ns > now_ns + self.timeout_ns:
+            self._reject("joint_state_future", f"joint_states stamped {(stamp_ns - now_ns) * 1e-9:.3f}"
+                         " s in the future")
+            return None
+        reason = self.core.check_state(q, qd)
+        if reason is not None:
+            self._reject("joint_state_" + reason, f"joint_states: {reason.replace('_', ' ')}")
+            return None
+        return q, qd, stamp_ns
+
+    def _on_reference(self, msg: JointTrajectory) -> None:
+        try:
+            points = [(pt.time_from_start.sec + pt.time_from_start.nanosec * 1e-9, pt.positions,
+                       pt.velocities, pt.accelerations) for pt in msg.points]
+            traj = trajectory_from_points(msg.joint_names, points, JOINT_NAMES)
+        except TrajectoryError as exc:
+            self._reject("reference_" + _reason_key(str(exc)),
+                         f"reference_trajectory: {exc}; keeping the previous reference")
+            return
+        stamp_ns = Time.from_msg(msg.header.stamp).nanoseconds
+        self.core.set_reference(traj, None if stamp_ns == 0 else stamp_ns * 1e-9)
+        self.get_logger().info(f"reference: {len(points)} points, {traj.duration:.3f} s, "
+                               + ("starts at the next step" if stamp_ns == 0 else
+                                  f"starts at t = {stamp_ns * 1e-9:.3f} s"))
+
+    def _on_timer(self) -> None:
+        now = self.get_clock().now()
+        t = now.nanoseconds * 1e-9
+        if self.state is None:
+            cmd = self.core.pretension_command(t)
+        elif now.nanoseconds - self.state[2] > self.timeout_ns:
+            cmd = self.core.hold(t, "joint_state_timeout")
+            self.log.error("timeout", "joint states stale: holding the last safe command")
+        else:
+            cmd = self._timed_step(t, self.state[0], self.state[1])
+        self._publish(cmd, now.to_msg())
+
+    def _on_watchdog(self) -> None:
+        """Hold when neither joint states nor the node clock move (steady time)."""
+        wall = time.monotonic()
+        timeout = self.timeout_ns * 1e-9
+        if wall - self._last_pub_wall < timeout:
+            return
+        if self._state_wall is not None and wall - self._state_wall < timeout:
+            return
+        now = self.get_clock().now()
+        cmd = self.core.hold(now.nanoseconds * 1e-9, "joint_state_timeout")
+        self.log.error("watchdog", "no joint states and no control steps: holding")
+        self._publish(cmd, now.to_msg())
+
+    def _timed_step(self, t, q, qd):
+        t0 = time.perf_counter()
+        cmd = self.core.step(t, q, qd)
+        self._step_us.append((time.perf_counter() - t0) * 1e6)
+        return cmd
+
+    def _publish(self, cmd, stamp) -> None:
+        self.pub_torque.publish(joint_state_msg(JOINT_NAMES, stamp, effort=cmd.torque))
+        self.pub_tension.publish(joint_state_msg(self.muscle_names, stamp, effort=cmd.tensions))
+        self.pub_pressure.publish(joint_state_msg(self.muscle_names, stamp,
+                                                  effort=cmd.pressures))
+        self._last = cmd
+        self._last_pub_wall = time.monotonic()
+
+    # ------------------------------------------------------------------------ diagnostics
+    def diagnostics_values(self) -> dict:
+        core, cmd = self.core, self._last
+        values = {"law": core.config.law, "trigger": self.trigger,
+                  "reference": "none" if core.reference is None else
+                  f"{core.reference.duration:.3f} s",
+                  "status": "none" if cmd is None else cmd.status,
+                  "steps": core.stats["steps"], "holds": core.stats["holds"],
+                  "saturated_steps_hinge1": core.stats["saturated_hinge1"],
+                  "saturated_steps_hinge2": core.stats["saturated_hinge2"],
+                  "allocation_not_converged": core.stats["allocation_not_converged"],
+                  "rejected_total": sum(core.rejections.values())}
+        for reason, count in sorted(core.rejections.items()):
+            values[f"rejected.{reason}"] = count
+        if cmd is not None:
+            values.update({
+                "kp_in_use": cmd.kp, "kd_in_use": cmd.kd,
+                "allocation_residual_nm": float(np.linalg.norm(cmd.residual)),
+                "saturated_hinges": [int(x) for x in cmd.saturated],
+                "muscles_at_max": [n for n, a in zip(self.muscle_names, cmd.at_max) if a],
+                "pressure_min_pa": float(np.min(cmd.pressures)),
+                "pressure_max_pa": float(np.max(cmd.pressures))})
+        if self._step_us:
+            steps = np.array(self._step_us)
+            values["step_us_p50"] = float(np.median(steps))
+            values["step_us_max"] = float(np.max(steps))
+        return values
+
+    def _publish_diagnostics(self) -> None:
+        values = self.diagnostics_values()
+        cmd = self._last
+        if cmd is not None and cmd.status == "hold":
+            level, text = DiagnosticStatus.ERROR, f"holding: {cmd.reason}"
+        elif cmd is not None and cmd.saturated.any():
+            level, text = DiagnosticStatus.WARN, "torque beyond the muscles' reach (saturated)"
+        else:
+            level, text = DiagnosticStatus.OK, "ok" if cmd is not None else "waiting"
+        self.pub_diag.publish(diagnostic_array(self.get_clock().now().to_msg(), [
+            diagnostic("pma_control/controller", "controller", level, text, values)]))
+
+
+_REASONS = (("unknown", "unknown_name"), ("missing", "missing_name"),
+            ("duplicate", "duplicate_names"), ("non-finite", "non_finite"),
+            ("beyond", "out_of_range"), ("no points", "empty"), ("increasing", "bad_times"),
+            ("some points", "partial_derivatives"))
+
+
+def _reason_key(text: str) -> str:
+    """The counter key of a MessageError/TrajectoryError text (sizes and shapes: wrong_size)."""
+    for word, key in _REASONS:
+        if word in text:
+            return key
+    return "wrong_size"
+
+
+def main(args=None):
+    return main_for(ControllerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,142 @@
+"""The reference trajectory: validation of a JointTrajectory's content and sampling at time t.
+
+Between points: cubic Hermite on positions with the points' velocities (so velocity is its exact
+derivative), linear interpolation of accelerations. Before the first point the first position is
+held, after the last the last position is held at rest. Missing velocities or accelerations (all
+points without them) are estimated by finite differences (numpy.gradient) of the next lower order.
+"""
+
+import math
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+
+#: Bounds of a sane reference: beyond them a message is rejected, not clamped.
+MAX_ABS_POSITION_RAD = math.pi
+MAX_ABS_VELOCITY_RAD_S = 50.0
+MAX_ABS_ACCELERATION_RAD_S2 = 5000.0
+MAX_DURATION_S = 1e6
+
+
+class TrajectoryError(ValueError):
+    """A reference that cannot be used; the text says why."""
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    times: np.ndarray           # (N,) s from the start, strictly increasing, >= 0
+    positions: np.ndarray       # (N, n) rad
+    velocities: np.ndarray      # (N, n) rad/s
+    accelerations: np.ndarray   # (N, n) rad/s^2
+
+    @classmethod
+    def from_arrays(cls, times, positions, velocities=None, accelerations=None) -> "Trajectory":
+        t = np.asarray(times, dtype=float).reshape(-1)
+        p = np.asarray(positions, dtype=float)
+        if t.size == 0:
+            raise TrajectoryError("no points")
+        if p.ndim != 2 or p.shape[0] != t.size:
+            raise TrajectoryError(f"positions must be ({t.size}, n), got shape {p.shape}")
+        _check(t, "time_from_start", MAX_DURATION_S)
+        if t[0] < 0 or np.any(np.diff(t) <= 0):
+            raise TrajectoryError("time_from_start must be >= 0 and strictly increasing")
+        _check(p, "position", MAX_ABS_POSITION_RAD)
+        v = _derivative(t, p) if velocities is None else _shaped(velocities, p.shape, "velocity")
+        _check(v, "velocity", MAX_ABS_VELOCITY_RAD_S)
+        a = _derivative(t, v) if accelerations is None else \
+            _shaped(accelerations, p.shape, "acceleration")
+        _check(a, "acceleration", MAX_ABS_ACCELERATION_RAD_S2)
+        return cls(t, p, v, a)
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1])
+
+    def sample(self, t: float):
+        """(q_d, qd_d, qdd_d) at time t from the start."""
+        times = self.times
+        if t < times[0]:
+            zero = np.zeros_like(self.positions[0])
+            return self.positions[0], zero, zero
+        if t >= times[-1]:
+            zero = np.zeros_like(self.positions[-1])
+            return self.positions[-1], zero, zero
+        i = int(np.searchsorted(times, t, side="right")) - 1
+        t0 = float(times[i])
+        h = float(times[i + 1]) - t0
+        s = (t - t0) / h
+        s2 = s * s
+        s3 = s2 * s
+        p0, p1 = self.positions[i], self.positions[i + 1]
+        v0, v1 = self.velocities[i], self.velocities[i + 1]
+        q = (2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * h * v0 \
+            + (3 * s2 - 2 * s3) * p1 + (s3 - s2) * h * v1
+        qd = (6 * s2 - 6 * s) / h * (p0 - p1) + (3 * s2 - 4 * s + 1) * v0 + (3 * s2 - 2 * s) * v1
+        a0, a1 = self.accelerations[i], self.accelerations[i + 1]
+        qdd = a0 + s * (a1 - a0)
+        return q, qd, qdd
+
+
+def _shaped(values, shape, what) -> np.ndarray:
+    arr = np.asarray(values, dtype=float)
+    if arr.shape != shape:
+        raise TrajectoryError(f"{what}s must have shape {shape}, got {arr.shape}")
+    return arr
+
+
+def _check(arr: np.ndarray, what: str, bound: float) -> None:
+    if not np.all(np.isfinite(arr)):
+        raise TrajectoryError(f"non-finite {what}")
+    if np.any(np.abs(arr) > bound):
+        raise TrajectoryError(f"{what} beyond +-{bound:g}")
+
+
+def _derivative(t: np.ndarray, values: np.ndarray) -> np.ndarray:
+    if t.size < 2:
+        return np.zeros_like(values)
+    return np.gradient(values, t, axis=0)
+
+
+def trajectory_from_points(joint_names: Sequence[str], points, expected: Sequence[str]
+                           ) -> Trajectory:
+    """A Trajectory in `expected` joint order from a JointTrajectory's content.
+
+    points: sequence of (time_from_start_s, positions, velocities, accelerations); velocities and
+    accelerations may be empty, for all points or for none.
+    """
+    names = list(joint_names)
+    if len(set(names)) != len(names):
+        raise TrajectoryError("duplicate joint names")
+    unknown = [n for n in names if n not in expected]
+    if unknown:
+        raise TrajectoryError(f"unknown joint name {unknown[0]!r}")
+    missing = [n for n in expected if n not in names]
+    if missing:
+        raise TrajectoryError(f"missing joint name {missing[0]!r}")
+    order = [names.index(n) for n in expected]
+    points = list(points)
+    if not points:
+        raise TrajectoryError("no points")
+    times, pos, vel, acc = [], [], [], []
+    for k, (t, p, v, a) in enumerate(points):
+        if len(p) != len(names):
+            raise TrajectoryError(f"point {k}: {len(p)} positions for {len(names)} joints")
+        for what, arr, out in (("velocities", v, vel), ("accelerations", a, acc)):
+            if len(arr) not in (0, len(names)):
+                raise TrajectoryError(f"point {k}: {len(arr)} {what} for {len(names)} joints")
+            out.append(list(arr))
+        times.append(float(t))
+        pos.append([float(p[i]) for i in order])
+    velocities = _all_or_none(vel, order, "velocities")
+    accelerations = _all_or_none(acc, order, "accelerations")
+    return Trajectory.from_arrays(times, pos, velocities, accelerations)
+
+
+def _all_or_none(rows, order, what) -> Optional[np.ndarray]:
+    sizes = {len(r) for r in rows}
+    if sizes == {0}:
+        return None
+    if 0 in sizes:
+        raise TrajectoryError(f"{what} given for some points but not all")
+    return np.array([[float(r[i]) for i in order] for r in rows])

@@ -1,0 +1,136 @@
+"""Muscle force allocation against independent solvers: proxsuite with the hard equality when
+the torque is reachable, scipy's bounded least squares for the closest reachable torque."""
+
+import numpy as np
+import proxsuite
+import pytest
+from scipy.optimize import lsq_linear
+
+from pma_control.allocation import ActiveSetHinge, MuscleAllocator, penalty_eps
+from pma_control.muscles import MuscleEvaluator
+
+F_PRE = 60.0
+
+
+@pytest.fixture(scope="module")
+def evaluator(model):
+    return MuscleEvaluator(model)
+
+
+def _allocator(model, evaluator, solver):
+    return MuscleAllocator(evaluator.hinge_slices, model.params.min_tension_n,
+                           np.full(model.n_muscles, F_PRE), evaluator.evaluate(np.zeros(6)),
+                           solver)
+
+
+def _hard_equality(a, tau, lower, upper):
+    """min 1/2 |F - F_pre|^2 s.t. A F = tau, bounds (proxsuite, no penalty)."""
+    n = a.shape[1]
+    qp = proxsuite.proxqp.dense.QP(n, 3, 0, True)
+    qp.settings.eps_abs = 1e-10
+    qp.settings.eps_rel = 0.0
+    qp.init(np.eye(n), -np.full(n, F_PRE), a, tau, None, None, None, lower, upper)
+    qp.solve()
+    return np.array(qp.results.x)
+
+
+def _cases(model, evaluator, rng, n, scale):
+    lim = model.params.joint_limit_rad
+    for _ in range(n):
+        q = rng.uniform(-lim, lim, 6)
+        yield q, evaluator.evaluate(q), rng.normal(size=6) * scale
+
+
+@pytest.mark.parametrize("solver", MuscleAllocator.SOLVERS)
+def test_reachable_torque_is_met_closest_to_the_pretension(model, evaluator, rng, solver):
+    alloc = _allocator(model, evaluator, solver)
+    met = 0
+    for q, st, tau in _cases(model, evaluator, rng, 60, 0.5):
+        lower, upper = alloc.bounds(st.f_max)
+        res = alloc.allocate(tau, st)
+        for h, sl in enumerate(evaluator.hinge_slices):
+            a, t = st.torque_maps[h], tau[3 * h:3 * h + 3]
+            if lsq_linear(a, t, bounds=(lower[sl], upper[sl]), tol=1e-12).cost > 1e-16:
+                continue                                  # not reachable: other test
+            met += 1
+            assert not res.saturated[h]
+            assert np.linalg.norm(res.residual[3 * h:3 * h + 3]) < 1e-6
+            np.testing.assert_allclose(res.tensions[sl], _hard_equality(a, t, lower[sl],
+                                                                        upper[sl]), atol=1e-4)
+    assert met >= 80                                      # most of the 120 hinge cases
+
+
+@pytest.mark.parametrize("solver", MuscleAllocator.SOLVERS)
+def test_unreachable_torque_gives_the_closest_reachable_one(model, evaluator, rng, solver):
+    alloc = _allocator(model, evaluator, solver)
+    flagged = 0
+    for q, st, tau in _cases(model, evaluator, rng, 40, 6.0):
+        lower, upper = alloc.bounds(st.f_max)
+        res = alloc.allocate(tau, st)
+        for h, sl in enumerate(evaluator.hinge_slices):
+            a, t = st.torque_maps[h], tau[3 * h:3 * h + 3]
+            best = lsq_linear(a, t, bounds=(lower[sl], upper[sl]), tol=1e-12)
+            closest = np.linalg.norm(a @ best.x - t)
+            got = np.linalg.norm(res.residual[3 * h:3 * h + 3])
+            assert got <= closest + 1e-6
+            if closest > 1e-3:
+                flagged += 1
+                assert res.saturated[h]
+                # among the tensions giving that torque, the ones closest to the pretension
+                reached = a @ res.tensions[sl]
+                np.testing.assert_allclose(res.tensions[sl],
+                                           _hard_equality(a, reached, lower[sl], upper[sl]),
+                                           atol=1e-3)
+    assert flagged >= 20
+
+
+@pytest.mark.parametrize("solver", MuscleAllocator.SOLVERS)
+def test_bounds_always_hold_and_nothing_raises(model, evaluator, rng, solver):
+    alloc = _allocator(model, evaluator, solver)
+    for scale in (0.0, 0.1, 1.0, 10.0, 1e3, 1e8):
+        for q, st, tau in _cases(model, evaluator, rng, 10, scale):
+            lower, upper = alloc.bounds(st.f_max)
+            res = alloc.allocate(tau, st)
+            assert np.all(res.tensions >= lower) and np.all(res.tensions <= upper)
+            np.testing.assert_allclose(res.torque, st.torque_map @ res.tensions, atol=1e-9)
+
+
+def test_both_solvers_agree(model, evaluator, rng):
+    a1, a2 = (_allocator(model, evaluator, s) for s in MuscleAllocator.SOLVERS)
+    for q, st, tau in _cases(model, evaluator, rng, 40, 2.0):
+        np.testing.assert_allclose(a1.allocate(tau, st).tensions, a2.allocate(tau, st).tensions,
+                                   atol=1e-6)
+
+
+def test_warm_started_steps_equal_cold_solves(model, evaluator, rng):
+    """Along a smooth motion the warm path (previous working sets) gives the cold result."""
+    alloc = _allocator(model, evaluator, "active_set")
+    home = evaluator.evaluate(np.zeros(6))
+    eps = [penalty_eps(b) for b in home.torque_maps]
+    t = np.linspace(0, 2, 200)
+    for k, tk in enumerate(t):
+        q = 0.15 * np.sin(tk * np.array([1.0, 2.0, 3.0, 1.5, 2.5, 0.5]))
+        tau = np.array([0.3, -1.5, 1.0, 0.2, -0.8, 0.6]) * np.sin(2 * tk + 0.3)
+        st = evaluator.evaluate(q)
+        res = alloc.allocate(tau, st)
+        lower, upper = alloc.bounds(st.f_max)
+        for h, sl in enumerate(evaluator.hinge_slices):
+            cold = ActiveSetHinge(sl.stop - sl.start, eps[h]).solve(
+                st.torque_maps[h], tau[3 * h:3 * h + 3], lower[sl], upper[sl],
+                np.full(sl.stop - sl.start, F_PRE))
+            assert cold.converged
+            np.testing.assert_allclose(res.tensions[sl], cold.tensions, atol=1e-7)
+
+
+def test_a_muscle_without_reach_is_pinned_at_its_maximum(model, evaluator):
+    alloc = _allocator(model, evaluator, "active_set")
+    st = evaluator.evaluate(np.zeros(6))
+    st.f_max[2] = 5.0                         # below F_min: as if nearly fully contracted
+    res = alloc.allocate(np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.0]), st)
+    assert res.tensions[2] == pytest.approx(5.0)
+    assert res.converged
+
+
+def test_unknown_solver_is_named(model, evaluator):
+    with pytest.raises(ValueError, match="osqp"):
+        _allocator(model, evaluator, "osqp")

@@ -1,0 +1,114 @@
+"""Closed loop on the rigid Pinocchio model: the laws track the paper's trajectory, the paper's
+gains fail behind the valve lag, the defaults (with the lag compensation) hold it."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+
+from pma_control.controller_core import ControllerConfig, ControllerCore
+from pma_control.laws import (FuzzyTuner, LagCompensator, ctc_torque, derive_fuzzy_factors,
+                              paper_gains)
+from rigid_plant import DEG, paper_trajectory, simulate, tracking_error
+
+CONFIG = __file__.rsplit("/test/", 1)[0] + "/config/controller.yaml"
+LAG, DELAY = 0.03, 0.005          # the benchmark plant's valves
+
+
+@pytest.fixture(scope="module")
+def defaults():
+    with open(CONFIG, encoding="utf-8") as f:
+        p = yaml.safe_load(f)["controller"]["ros__parameters"]
+    return (np.array(p["kp"]), np.array(p["kd"]), p["lag_compensation"]["valve_lag_s"],
+            p["lag_compensation"]["filter_s"])
+
+
+@pytest.fixture(scope="module")
+def trajectory():
+    return paper_trajectory()
+
+
+def _law(model, trajectory, kp, kd, fuzzy, compensation=(0.0, 0.0)):
+    pm, pd = model.pinocchio
+    tuner = FuzzyTuner(derive_fuzzy_factors(kp, kd))
+    comp = LagCompensator(*compensation)
+
+    def law(t, q, qd):
+        q_d, qd_d, qdd_d = trajectory.sample(t)
+        e, e_dot = q_d - q, qd_d - qd
+        kmp, kmd = tuner.gains(e, e_dot, kp, kd)[:2] if fuzzy else (kp, kd)
+        tau = ctc_torque(pin.crba(pm, pd, q).copy(), pin.nonLinearEffects(pm, pd, q, qd).copy(),
+                         qdd_d, e, e_dot, kmp, kmd)
+        return comp.apply(t, tau)
+    return law
+
+
+@pytest.mark.parametrize("fuzzy", [False, True], ids=["ctc", "fuzzy"])
+def test_without_lag_both_gain_sets_track(model, trajectory, defaults, fuzzy):
+    for kp, kd in (paper_gains(), defaults[:2]):
+        ts, qs, _, diverged = simulate(model, _law(model, trajectory, kp, kd, fuzzy), 4.0)
+        assert not diverged
+        assert np.all(tracking_error(trajectory, ts, qs) < 0.5 * DEG)
+        assert np.all(tracking_error(trajectory, ts, qs, 1.0) < 0.05 * DEG)
+
+
+@pytest.mark.parametrize("fuzzy", [False, True], ids=["ctc", "fuzzy"])
+def test_paper_gains_diverge_behind_the_valve_lag(model, trajectory, fuzzy):
+    kp, kd = paper_gains()
+    for comp in ((0.0, 0.0), (LAG, 0.005)):
+        ts, qs, _, diverged = simulate(model, _law(model, trajectory, kp, kd, fuzzy, comp), 2.0,
+                                       lag_s=LAG, delay_s=DELAY)
+        assert diverged
+
+
+def test_no_gains_hold_the_lag_without_compensation(model, trajectory, defaults):
+    kp, kd, _, _ = defaults
+    ts, qs, _, diverged = simulate(model, _law(model, trajectory, kp, kd, False), 2.0,
+                                   lag_s=LAG, delay_s=DELAY)
+    assert diverged
+
+
+@pytest.mark.parametrize("fuzzy", [False, True], ids=["ctc", "fuzzy"])
+def test_defaults_track_behind_the_valve_lag(model, trajectory, defaults, fuzzy):
+    kp, kd, ta, tf = defaults
+    ts, qs, _, diverged = simulate(model, _law(model, trajectory, kp, kd, fuzzy, (ta, tf)), 4.0,
+                                   lag_s=LAG, delay_s=DELAY)
+    assert not diverged
+    assert np.all(tracking_error(trajectory, ts, qs) < 0.8 * DEG)
+    assert np.all(tracking_error(trajectory, ts, qs, 1.0) < 0.5 * DEG)
+
+
+@pytest.mark.parametrize("true_lag", [0.02, 0.045])
+def test_defaults_tolerate_a_misidentified_lag(model, trajectory, defaults, true_lag):
+    kp, kd, ta, tf = defaults
+    ts, qs, _, diverged = simulate(model, _law(model, trajectory, kp, kd, True, (ta, tf)), 4.0,
+                                   lag_s=true_lag, delay_s=DELAY)
+    assert not diverged                     # stable, less accurate: about 1.2 deg at 45 ms
+    assert np.all(tracking_error(trajectory, ts, qs, 1.0) < 1.5 * DEG)
+
+
+def test_full_controller_drives_the_muscles_behind_lagging_valves(model, trajectory, defaults):
+    """ControllerCore's pressures through a 30 ms + 5 ms valve into the muscles' static force
+    (pma_description's model): the shoulder tracks, within the muscles' reach."""
+    kp, kd, ta, tf = defaults
+    core = ControllerCore(model, ControllerConfig("fuzzy", kp, kd, derive_fuzzy_factors(kp, kd),
+                                                  0.0, ta, tf))
+    core.set_reference(trajectory, 0.0)
+    first = core.step(0.0, np.zeros(6), np.zeros(6)).pressures
+    commands = []
+
+    def controller(t, q, qd):
+        commands.append(core.step(t, q, qd))
+        return commands[-1].pressures
+
+    def muscles(q, pressures):
+        return model.muscle_torque(q, model.muscle_force(pressures, q))
+
+    ts, qs, _, diverged = simulate(model, controller, 3.0, actuate=muscles, start=first,
+                                   lag_s=LAG, delay_s=DELAY)
+    assert not diverged
+    assert all(c.status == "track" for c in commands)
+    assert not any(c.saturated.any() for c in commands)
+    assert np.all(tracking_error(trajectory, ts, qs, 1.0) < 1.0 * DEG)
+    pressures = np.array([c.pressures for c in commands])
+    assert np.all(pressures >= 0) and np.all(pressures <= model.p_max)

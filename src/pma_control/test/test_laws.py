@@ -1,0 +1,147 @@
+"""Control laws against hand computations, and the documented derivation of the defaults."""
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from pma_control.laws import (FuzzyFactors, FuzzyTuner, LagCompensator, ctc_torque,
+                              derive_fuzzy_factors, design_gains, fuzzy_torque, loop_margins,
+                              paper_gains, worst_phase_margin)
+
+CONFIG = __file__.rsplit("/test/", 1)[0] + "/config/controller.yaml"
+
+
+@pytest.fixture(scope="module")
+def defaults():
+    with open(CONFIG, encoding="utf-8") as f:
+        return yaml.safe_load(f)["controller"]["ros__parameters"]
+
+
+def test_ctc_matches_a_hand_computation():
+    mass = np.array([[2.0, 0.5, 0, 0, 0, 0], [0.5, 1.0, 0, 0, 0, 0], [0, 0, 3.0, 0, 0, 0],
+                     [0, 0, 0, 1.0, 0, 0], [0, 0, 0, 0, 1.0, 0.2], [0, 0, 0, 0, 0.2, 1.0]])
+    bias = np.array([0.1, -0.2, 0.3, 0.0, 0.5, -0.5])
+    qdd_d = np.array([1.0, 0, 0, 0, 0, 2.0])
+    e = np.array([0.01, -0.02, 0, 0, 0.03, 0])
+    e_dot = np.array([0.0, 0.1, 0, -0.1, 0, 0])
+    kp = np.full(6, 100.0)
+    kd = np.full(6, 20.0)
+    # u = qdd_d + kd e' + kp e, by hand: [2, 0, 0, -2, 3, 2]
+    u = [1 + 0 + 1, 0 + 2 - 2, 0, -2, 3, 2]
+    expected = [2 * u[0] + 0.5 * u[1] + 0.1, 0.5 * u[0] + u[1] - 0.2, 3 * u[2] + 0.3,
+                u[3] + 0.0, u[4] + 0.2 * u[5] + 0.5, 0.2 * u[4] + u[5] - 0.5]
+    np.testing.assert_allclose(ctc_torque(mass, bias, qdd_d, e, e_dot, kp, kd), expected,
+                               atol=1e-12)
+
+
+def test_ctc_linearizes_the_pinocchio_model(model, rng):
+    """With Eq. 20 the model's acceleration is exactly qdd_d + Kd e' + Kp e (Eq. 17-19)."""
+    import pinocchio as pin
+    pm, pd = model.pinocchio
+    kp, kd = paper_gains()
+    for _ in range(5):
+        q, qd = rng.uniform(-0.2, 0.2, 6), rng.uniform(-1, 1, 6)
+        qdd_d, e, e_dot = rng.normal(size=6), rng.normal(size=6) * 0.01, rng.normal(size=6) * 0.1
+        tau = ctc_torque(model.mass_matrix(q), model.nonlinear_effects(q, qd), qdd_d, e, e_dot,
+                         kp, kd)
+        qdd = pin.aba(pm, pd, q, qd, tau)
+        np.testing.assert_allclose(qdd, qdd_d + kd * e_dot + kp * e, rtol=1e-9, atol=1e-9)
+
+
+def test_paper_gains_are_mapped_to_a_stable_sign():
+    kp, kd = paper_gains()
+    assert np.all(kp > 0) and np.all(kd > 0)
+    np.testing.assert_array_equal(kp, [3750, 3750, 3750, 3600, 1350, 1350])
+    np.testing.assert_array_equal(kd, [35, 35, 35, 90, 15, 15])
+    # e'' + Kd e' + Kp e = 0 is stable: both roots in the left half plane
+    for p, d in zip(kp, kd):
+        assert np.all(np.roots([1.0, d, p]).real < 0)
+
+
+def test_fuzzy_tuner_adds_scaled_fuzzy_outputs():
+    f = FuzzyFactors(ke=np.full(6, 600.0), kec=np.full(6, 60.0), sp=np.full(6, 10.0),
+                     sd=np.full(6, 2.0))
+    tuner = FuzzyTuner(f)
+    # E = 600 * -0.01 = -6 (NB), EC = 60 * -0.1 = -6 (NB): dKp = PB, dKd = PS (Tables 2-3)
+    e = np.full(6, -0.01)
+    kmp, kmd, u_p, u_d = tuner.gains(e, np.full(6, -0.1), np.full(6, 100.0), np.full(6, 20.0))
+    np.testing.assert_allclose(u_p, 3 - 1 / 3)
+    np.testing.assert_allclose(u_d, 1.0)
+    np.testing.assert_allclose(kmp, 100 + 10 * (3 - 1 / 3))
+    np.testing.assert_allclose(kmd, 20 + 2.0)
+
+
+def test_fuzzy_gains_never_go_negative():
+    f = FuzzyFactors(ke=np.ones(6), kec=np.ones(6), sp=np.full(6, 1000.0), sd=np.full(6, 1000.0))
+    kmp, kmd, _, _ = FuzzyTuner(f).gains(np.full(6, 6.0), np.full(6, 6.0), np.ones(6),
+                                         np.ones(6))
+    assert np.all(kmp >= 0) and np.all(kmd >= 0) and np.any(kmp == 0)
+
+
+def test_fuzzy_torque_is_ctc_with_the_tuned_gains():
+    f = derive_fuzzy_factors(np.full(6, 800.0), np.full(6, 68.0))
+    tuner = FuzzyTuner(f)
+    mass, bias = np.eye(6) * 0.01, np.full(6, 0.1)
+    e, e_dot = np.linspace(-0.01, 0.01, 6), np.linspace(0.05, -0.05, 6)
+    tau, kmp, kmd = fuzzy_torque(mass, bias, np.zeros(6), e, e_dot, np.full(6, 800.0),
+                                 np.full(6, 68.0), tuner)
+    np.testing.assert_allclose(tau, ctc_torque(mass, bias, np.zeros(6), e, e_dot, kmp, kmd))
+    assert not np.allclose(kmp, 800.0)
+
+
+def test_default_gains_follow_the_documented_design(defaults):
+    kp, kd = np.array(defaults["kp"]), np.array(defaults["kd"])
+    wn, kp_design, kd_design = design_gains()
+    # rounded down from the design: same zeta, wn within 5 % below the largest admissible one
+    wn_yaml = np.sqrt(kp)
+    assert np.all(wn_yaml <= wn) and np.all(wn_yaml >= 0.95 * wn)
+    np.testing.assert_allclose(kd / (2 * wn_yaml), 1.2, rtol=0.01)
+    for p, d in zip(kp, kd):
+        assert worst_phase_margin(p, d, 0.005, 0.006, 0.3) >= 30.0
+        # without the lag compensation the 30 ms valve leaves almost no margin
+        assert loop_margins(p, d, 0.03, 0.006)[0] < 10.0
+
+
+def test_paper_gains_have_no_phase_margin_behind_the_valve_lag():
+    for p, d in zip(*paper_gains()):
+        assert loop_margins(p, d, 0.03, 0.006)[0] < 0
+        assert loop_margins(p, d, 0.0, 0.001)[0] > 0
+
+
+def test_default_fuzzy_factors_follow_the_documented_derivation(defaults):
+    kp, kd = np.array(defaults["kp"]), np.array(defaults["kd"])
+    derived = derive_fuzzy_factors(kp, kd)
+    fz = defaults["fuzzy"]
+    for name in ("ke", "kec", "sp", "sd"):
+        np.testing.assert_allclose(fz[name], getattr(derived, name), rtol=1e-4, err_msg=name)
+    # E saturates at 1 deg of error; the gains move by at most 30 %
+    np.testing.assert_allclose(np.array(fz["ke"]) * math.radians(1.0), 6.0, rtol=1e-4)
+    np.testing.assert_allclose(np.array(fz["sp"]) * 3 / kp, 0.3)
+
+
+def test_lag_compensator_cancels_a_first_order_lag():
+    """A step through the lead filter and then the 30 ms lag it compensates rises with the
+    filter's 5 ms time constant instead."""
+    comp = LagCompensator(0.03, 0.005)
+    dt, lag, y = 0.002, 0.03, 0.0
+    out = []
+    for k in range(60):
+        u = comp.apply(k * dt, np.array([1.0 if k > 0 else 0.0]))
+        y += (1 - math.exp(-dt / lag)) * (u[0] - y)       # the valve: exact lag of a held u
+        out.append(y)
+    t = dt * np.arange(60)                                # the step starts at k = 1
+    np.testing.assert_allclose(out[1:], 1 - np.exp(-t[1:] / 0.005), atol=1e-12)
+
+
+def test_lag_compensator_repeats_on_equal_time_and_restarts_after_a_gap():
+    comp = LagCompensator(0.03, 0.005)
+    a = comp.apply(0.0, np.array([1.0]))
+    b = comp.apply(0.002, np.array([2.0]))
+    assert a[0] == 1.0 and b[0] > 2.0                   # a lead overshoots a step
+    np.testing.assert_array_equal(comp.apply(0.002, np.array([5.0])), b)
+    assert comp.apply(1.0, np.array([3.0]))[0] == 3.0    # restarted: no kick
+    assert LagCompensator(0.0, 0.0).apply(0.0, np.array([4.0]))[0] == 4.0
+    with pytest.raises(ValueError):
+        LagCompensator(0.03, 0.0)
