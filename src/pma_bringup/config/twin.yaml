@@ -1,7 +1,19 @@
-# The real rig (wall clock) with the simulator shadowing it under namespace /twin.
+# The real rig (wall clock) with the simulator shadowing it under namespace /twin (real-time
+# clock mode, its default). One section per node of twin.launch.yaml; only what differs from
+# each package's own defaults is set here.
 /**:
   ros__parameters:
     use_sim_time: false
+description_publisher:
+  ros__parameters: {}
+planner:
+  ros__parameters: {}
+controller:
+  ros__parameters: {}
+bridge:
+  ros__parameters: {}
+/twin/mujoco_sim:
+  ros__parameters: {}
 recorder:
   ros__parameters:
     topics:

@@ -76,6 +76,14 @@ def test_twin_is_hardware_plus_a_shadow_simulator():
     assert "twin/joint_states" in topics and "joint_states" in topics
 
 
+@pytest.mark.parametrize("name, cfg", [("sim.launch.yaml", "sim.yaml"),
+                                       ("hardware.launch.yaml", "hardware.yaml"),
+                                       ("twin.launch.yaml", "twin.yaml")])
+def test_each_graph_config_has_a_section_per_node(name, cfg):
+    sections = {k.strip("/") for k in yaml.safe_load(open(os.path.join(CONFIG_DIR, cfg)))}
+    assert {n.label for n in plan(name).nodes} | {"**"} == sections
+
+
 def test_switches_remove_nodes():
     p = plan("sim.launch.yaml", record="false", description="0")
     assert [n.label for n in p.nodes] == ["planner", "controller", "mujoco_sim"]
