@@ -6,6 +6,7 @@ Goals on the 2-core project machine: DLS under 0.5 s with raw max error under 0.
 20 s with raw max error under 0.5 mm per axis; fitted error below the paper's on every axis.
 """
 
+import os
 import time
 
 import numpy as np
@@ -51,12 +52,14 @@ def _evaluation_speed(model: ShoulderModel) -> dict:
 def _plan(method: str) -> dict:
     cfg = load_config(scenario="circle", method=method, duration_s=12.0, period_s=12.0,
                       rate_hz=100.0)
+    cpu0 = time.process_time()
     try:
         r = plan(cfg)
     except PlanningError as exc:
         return {"error": str(exc)}
+    cpu = time.process_time() - cpu0
     limit_s, limit_err = GOALS[method]
-    out = {"planning_time_s": r.planning_time_s, "samples": int(r.t.size),
+    out = {"planning_time_s": r.planning_time_s, "planning_cpu_s": cpu, "samples": int(r.t.size),
            "ik_samples": int(r.t_raw.size), "fit": r.fit}
     for i, ax in enumerate("xyz"):
         out[f"raw_max_error_{ax}_mm"] = float(r.raw_error_m[i] * 1e3)
@@ -75,7 +78,9 @@ def bench() -> dict:
     if "error" not in res["dls"] and "error" not in res["ga"]:
         res["ga_over_dls_time_ratio"] = (res["ga"]["planning_time_s"]
                                          / res["dls"]["planning_time_s"])
-    print("pma_planner: 12 s circle at 100 Hz (paper's fitted error: 1.536, 1.816, 0.958 mm)")
+    res["load_average_1min"] = os.getloadavg()[0]
+    print("pma_planner: 12 s circle at 100 Hz (paper's fitted error: 1.536, 1.816, 0.958 mm); "
+          f"load average {res['load_average_1min']:.1f} on {os.cpu_count()} cores")
     for method in ("dls", "ga"):
         r = res[method]
         if "error" in r:
@@ -84,7 +89,8 @@ def bench() -> dict:
         limit_s, limit_err = GOALS[method]
         raw = ", ".join(f"{r[f'raw_max_error_{a}_mm']:.5f}" for a in "xyz")
         fit = ", ".join(f"{r[f'fit_max_error_{a}_mm']:.4f}" for a in "xyz")
-        print(f"  {method:4s} {r['planning_time_s']:7.3f} s (goal < {limit_s:g} s: "
+        print(f"  {method:4s} {r['planning_time_s']:7.3f} s wall, {r['planning_cpu_s']:.3f} s CPU "
+              f"(goal < {limit_s:g} s: "
               f"{'met' if r['goal_time_met'] else 'MISSED'}); raw max error {raw} mm (goal < "
               f"{limit_err * 1e3:g} mm: {'met' if r['goal_raw_error_met'] else 'MISSED'}); "
               f"fitted ({r['fit']}) {fit} mm (below paper: "

@@ -69,7 +69,13 @@ def fit_fourier(tau: np.ndarray, q: np.ndarray, omega: float, order: int) -> Fou
     if tau.size < 2 * order + 2:
         raise ValueError(f"{tau.size} samples cannot determine a Fourier fit of order {order}")
     b, _, _ = fourier_basis(tau, omega, order)
-    coef, *_ = np.linalg.lstsq(b, q, rcond=None)
+    # least squares through the normal equations: the basis is nearly orthogonal over whole
+    # periods, and lstsq's SVD costs ten times more (much more when OpenBLAS threads contend)
+    gram = b.T @ b
+    if np.linalg.cond(gram) < 1e10:
+        coef = np.linalg.solve(gram, b.T @ q)
+    else:                      # a window too short for the order: let the SVD sort it out
+        coef, *_ = np.linalg.lstsq(b, q, rcond=None)
     return FourierFit(omega, order, coef)
 
 
