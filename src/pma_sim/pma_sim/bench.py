@@ -105,6 +105,9 @@ def _echo_main() -> None:
             executor.spin_once(timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:  # a publish racing the shutdown on SIGTERM: nothing left to do
+        if rclpy.ok():
+            raise
 
 
 def _ping_pong(node, executor, n: int = 1000) -> float:

@@ -8,6 +8,7 @@ publishes itself, even when a launch file sets use_sim_time for every node.
 
 import sys
 import time
+from array import array
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -23,7 +24,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from pma_description import JOINT_NAMES, ParameterError, load_params
 from pma_description.ros_common import (MessageError, ParamSpec, ThrottledLogger,
                                         declare_parameters, diagnostic, diagnostic_array,
-                                        joint_state_msg, main_for, make_param_validator,
+                                        main_for, make_param_validator,
                                         named_values, state_qos, STATE_QOS)
 
 from .imu import SEGMENTS
@@ -109,6 +110,11 @@ class MujocoSim(Node):
         self._last_imu_ns = None
         self._last_state_ns = None
         self._js_cache = None                      # (IMU sample, q, qd) of the last conversion
+        self._msg_js = JointState(name=list(JOINT_NAMES))
+        self._msg_gt = JointState(name=list(JOINT_NAMES))
+        self._msg_pressure = JointState(name=list(self.plant.muscle_names))
+        self._msg_end = PointStamped()
+        self._msg_end.header.frame_id = "trunk"
         self._finish_wall = None
         self.counts = {"commands": 0, "applied": 0, "rejected": 0, "rejected_non_finite": 0,
                        "rejected_wrong_length": 0, "rejected_unknown_name": 0,
@@ -116,6 +122,9 @@ class MujocoSim(Node):
                        "clamped_low_values": 0, "clamped_commands": 0}
         self._reported = dict(self.counts)
         self._wall_start = time.monotonic()
+        self._busy_sum = 0.0                        # lockstep: wall s stepping and publishing
+        self._busy_max = 0.0
+        self._busy_cpu = 0.0                        # ... and CPU s (the rest is waiting)
 
         qos = state_qos(get("best_effort_qos"))
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", STATE_QOS)
@@ -175,9 +184,14 @@ class MujocoSim(Node):
                 self._log.error("clamp", f"pressure command out of [0, P_max]: {high} above, "
                                 f"{low} below; clamped")
         if self.lockstep_mode:
+            start, cpu = time.perf_counter(), time.thread_time()
             self.plant.step(None, self.period_steps)
             self._publish_state()
             self._after_lockstep_publish()
+            busy = time.perf_counter() - start
+            self._busy_sum += busy
+            self._busy_cpu += time.thread_time() - cpu
+            self._busy_max = max(self._busy_max, busy)
 
     def _validate(self, msg: JointState):
         """The command as pressures in muscle order, or None (counted, logged: last one holds)."""
@@ -250,34 +264,54 @@ class MujocoSim(Node):
         if self._js_cache is None or self._js_cache[0] is not sample:
             self._js_cache = (sample, *self.plant.joint_states())   # sample and hold
         _, q, qd = self._js_cache
-        return joint_state_msg(JOINT_NAMES, _stamp(self.plant.time_ns), q, qd)
+        return self._fill(self._msg_js, _stamp(self.plant.time_ns), q, qd)
+
+    @staticmethod
+    def _fill(msg: JointState, stamp, position=None, velocity=None, effort=None):
+        """Refill a reused JointState (its names set once); array.array skips the per-element
+        type checks of a list (publish serializes at once, so reuse is safe)."""
+        msg.header.stamp = stamp
+        if position is not None:
+            msg.position = array("d", np.asarray(position, dtype=float).tobytes())
+        if velocity is not None:
+            msg.velocity = array("d", np.asarray(velocity, dtype=float).tobytes())
+        if effort is not None:
+            msg.effort = array("d", np.asarray(effort, dtype=float).tobytes())
+        return msg
 
     def _publish_state(self) -> None:
         """/clock and joint_states first: a lockstep controller starts on its answer while the
-        other topics go out."""
+        other topics go out. A topic nobody subscribes to is not even built."""
         plant = self.plant
         t_ns = plant.time_ns
         self._last_state_ns = t_ns
         stamp = _stamp(t_ns)
-        self.pub_clock.publish(ClockMsg(clock=stamp))
-        self.pub_joints.publish(self._joint_states_msg())
+        listened = lambda pub: pub.get_subscription_count() > 0  # noqa: E731
+        if listened(self.pub_clock):
+            self.pub_clock.publish(ClockMsg(clock=stamp))
+        if listened(self.pub_joints):
+            self.pub_joints.publish(self._joint_states_msg())
         sample = plant.imu_sample
         if sample.time_ns != self._last_imu_ns:
             self._last_imu_ns = sample.time_ns
             for i, seg in enumerate(SEGMENTS):
-                self.pub_imu[seg].publish(self._imu_msg(sample, i, seg))
-        self.pub_pressure.publish(joint_state_msg(self.muscles, stamp, effort=plant.pressure))
-        q, qd = plant.ground_truth()
-        self.pub_gt_joints.publish(joint_state_msg(JOINT_NAMES, stamp, q, qd))
-        end = plant.end_point()
-        pt = PointStamped()
-        pt.header.stamp = stamp
-        pt.header.frame_id = "trunk"
-        pt.point = Point(x=float(end[0]), y=float(end[1]), z=float(end[2]))
-        self.pub_gt_end.publish(pt)
+                if listened(self.pub_imu[seg]):
+                    self.pub_imu[seg].publish(self._imu_msg(sample, i, seg))
+        if listened(self.pub_pressure):
+            self.pub_pressure.publish(self._fill(self._msg_pressure, stamp,
+                                                 effort=plant.pressure))
+        if listened(self.pub_gt_joints):
+            q, qd = plant.ground_truth()
+            self.pub_gt_joints.publish(self._fill(self._msg_gt, stamp, q, qd))
+        if listened(self.pub_gt_end):
+            end = plant.end_point()
+            pt = self._msg_end
+            pt.header.stamp = stamp
+            pt.point.x, pt.point.y, pt.point.z = float(end[0]), float(end[1]), float(end[2])
+            self.pub_gt_end.publish(pt)
         if t_ns >= self._next_marker_ns:
             self._next_marker_ns = t_ns + self._marker_period_ns
-            if self.get_parameter("publish_markers").value:
+            if self.get_parameter("publish_markers").value and listened(self.pub_markers):
                 self.pub_markers.publish(self._markers(stamp))
 
     def _imu_msg(self, sample, i: int, segment: str) -> Imu:
@@ -351,7 +385,10 @@ class MujocoSim(Node):
             ls = self.lockstep
             values.update({"lockstep_state": ls.state, "lockstep_steps": ls.steps,
                            "lockstep_stale_commands": ls.stale,
-                           "lockstep_resends": ls.resends})
+                           "lockstep_resends": ls.resends,
+                           "lockstep_step_ms_mean": 1e3 * self._busy_sum / max(ls.steps, 1),
+                           "lockstep_step_ms_max": 1e3 * self._busy_max,
+                           "lockstep_step_cpu_ms_mean": 1e3 * self._busy_cpu / max(ls.steps, 1)})
             if ls.state == WAITING:
                 message = "lockstep: waiting for the controller"
         else:
