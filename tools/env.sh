@@ -21,4 +21,10 @@ if [ -f "$_pma_root/install/setup.bash" ]; then
   . "$_pma_root/install/setup.bash"
   [ "$_pma_had_u" = 1 ] && set -u
 fi
-unset _pma_root _pma_had_u
+# The workspace's console scripts (pma-experiment, pma-plan, pma-launch, ...) live where `ros2 run`
+# finds them: install/<pkg>/lib/<pkg>.
+for _pma_bin in "$_pma_root"/install/*/lib/pma_*; do
+  [ -d "$_pma_bin" ] && case ":$PATH:" in *":$_pma_bin:"*) ;; *) PATH="$PATH:$_pma_bin" ;; esac
+done
+export PATH
+unset _pma_root _pma_had_u _pma_bin

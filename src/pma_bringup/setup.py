@@ -26,6 +26,7 @@ setup(
             'recorder = pma_bringup.recorder_node:main',
             'pma-launch = pma_bringup.launch_runner:main',
             'pma-bag-repair = pma_bringup.bag_repair:main',
+            'pma-experiment = pma_bringup.experiment:main',
         ],
     },
 )
