@@ -5,7 +5,7 @@ file's perturbations applied to the link inertias; its ten tendon motors are tur
 valve-and-muscle actuators. Each physics step (1 kHz by default), inside MuJoCo:
   lag input u (valves.py: clamp, D/A, hysteresis, delay) -> first-order lag (actuator dynamics
   `filterexact`, state = pressure P) -> tension = P S(L) (muscles.py, affine in the tendon length
-  L, re-linearized every segment) -> pull-only tendon force (force range [-max, 0])
+  L, re-linearized every two steps) -> pull-only tendon force (force range [-max, 0])
 plus length-rate damping on the tendons, viscous friction and tanh-smoothed Coulomb friction on
 every ball-joint axis. Python runs once per segment of at most two physics steps (a segment ends
 where a command takes effect or an IMU sample is due) and renews the force and friction
