@@ -33,7 +33,7 @@ from pma_description import ShoulderModel
 class DLSOptions:
     damping: float = 1e-3           # lambda (m): keeps steps bounded near singular poses
     tolerance_m: float = 1e-8       # residual above which a sample is retried (multistart)
-    step_tolerance: float = 1e-10   # rad: stop when the step (incl. null space) is this small
+    step_tolerance: float = 1e-8    # rad: stop when the step (incl. null space) is this small
     max_iterations: int = 60
     posture_gain: float = 0.0       # per sample: null-space pull towards home, for repeatability
 

@@ -221,8 +221,9 @@ def _plan_circle(cfg: PlanConfig, model: ShoulderModel) -> Plan:
             f"{cfg.circle_offset_x_m * 1e3:.1f} mm) is not reachable within the joint limits "
             f"(+-{math.degrees(ik_limit):.2f} deg) and muscle ranges: at t = "
             f"{t_ik[bad]:.3f} s the {cfg.method} solution leaves an end-point residual of "
-            f"{res * 1e3:.3f} mm (tolerance {cfg.tolerance_m * 1e3:.3f} mm)",
-            time_s=float(t_ik[bad]), residual=res)
+            f"{res * 1e3:.3f} mm (tolerance {cfg.tolerance_m * 1e3:.3f} mm)"
+            + ("; dls is a local method, ga searches the whole joint box" if cfg.method == "dls"
+               else ""), time_s=float(t_ik[bad]), residual=res)
 
     win = slice(k_settle, None)
     tau_w, q_w, p_des_w, p_w = tau[win], q_ik[win], targets[win], p_ik[win]
