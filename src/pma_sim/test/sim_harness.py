@@ -59,8 +59,11 @@ class Harness:
         self.msgs = {t: [] for t in DATA_TOPICS}
         self.arrivals = {t: [] for t in DATA_TOPICS}    # wall (monotonic) receive times
         self.diagnostics = []
+        self.raw = {t: [] for t in DATA_TOPICS}       # the CDR bytes as a bag recorder gets them
         for topic, typ in DATA_TOPICS.items():
             self.node.create_subscription(typ, topic, self._recorder(topic), RECORD_QOS)
+            self.node.create_subscription(typ, topic, self.raw[topic].append, RECORD_QOS,
+                                          raw=True)
         self.node.create_subscription(DiagnosticArray, "/diagnostics",
                                       self.diagnostics.append, 10)
         self.pub = self.node.create_publisher(JointState, "pma/pressure_command", RECORD_QOS)

@@ -29,14 +29,14 @@ def lockstep_run(name, plant_file, max_time_s):
     try:
         assert h.spin_until(lambda: proc.poll() is not None, 60), "simulator did not finish"
         h.spin_for(0.2)
-        return proc.returncode, h.msgs
+        return proc.returncode, h.msgs, h.raw
     finally:
         stop(proc)
         h.close()
 
 
 def test_lockstep_one_period_per_command_and_bit_identical_under_load(ros):
-    code, first = lockstep_run("lockstep_a", BENCHMARK, 0.2)
+    code, first, first_raw = lockstep_run("lockstep_a", BENCHMARK, 0.2)
     msgs = first
     assert code == 0                                          # max_sim_time_s ends the process
     stamps = [ns(m.header.stamp) for m in msgs["joint_states"]]
@@ -49,19 +49,19 @@ def test_lockstep_one_period_per_command_and_bit_identical_under_load(ros):
 
     hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])   # a busy core
     try:
-        code, second = lockstep_run("lockstep_b", BENCHMARK, 0.2)
+        code, second, second_raw = lockstep_run("lockstep_b", BENCHMARK, 0.2)
     finally:
         hog.kill()
         hog.wait()
     assert code == 0
-    # Compared field by field: rclpy's serialize_message leaves CDR padding bytes
-    # uninitialized, so even equal messages can serialize to different bytes.
+    # Field by field, and the CDR bytes off the wire as a recorder stores them. (Not
+    # rclpy's serialize_message of a received message: it leaves padding bytes uninitialized.)
     for topic in first:
-        a, b = first[topic], second[topic]
-        diff = next((i for i, (x, y) in enumerate(zip(a, b)) if x != y), None)
-        assert len(a) == len(b) and diff is None, (
-            f"{topic} differs between identical runs: {len(a)} vs {len(b)} messages, "
-            f"first difference at {diff}")
+        for a, b in ((first[topic], second[topic]), (first_raw[topic], second_raw[topic])):
+            diff = next((i for i, (x, y) in enumerate(zip(a, b)) if x != y), None)
+            assert len(a) == len(b) and diff is None, (
+                f"{topic} differs between identical runs: {len(a)} vs {len(b)} messages, "
+                f"first difference at {diff}")
 
 
 def test_lockstep_waits_resends_and_ignores_stale_stamps(ros):
