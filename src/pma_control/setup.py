@@ -22,6 +22,8 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
+            'controller = pma_control.controller_node:main',
+            'pma-fuzzy-surface = pma_control.surface:main',
         ],
     },
 )

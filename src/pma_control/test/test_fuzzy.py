@@ -54,8 +54,8 @@ def _skfuzzy_system():
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_matches_scikit_fuzzy_at_10000_random_points(fis):
     rng = np.random.default_rng(7)
-    x = rng.uniform(-6, 6, 10000)
-    y = rng.uniform(-6, 6, 10000)
+    x = rng.uniform(-6, 6, 10031)       # + 169 grid points: 6 equal batches of 1700
+    y = rng.uniform(-6, 6, 10031)
     # include the corners of the rule grid and the universe's ends
     grid = np.linspace(-6, 6, 13)
     x = np.concatenate([x, np.repeat(grid, 13)])

@@ -1,0 +1,303 @@
+"""The controller node in-process: pretension before a reference, tracking, lockstep answers,
+and every kind of bad input held, counted in /diagnostics, the node alive."""
+
+import time
+
+import numpy as np
+import pytest
+
+from pma_description.testing import isolate_this_process
+
+isolate_this_process()          # loopback and an exclusive domain, before rclpy starts
+
+import rclpy  # noqa: E402
+from builtin_interfaces.msg import Duration  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
+
+from pma_description import JOINT_NAMES  # noqa: E402
+from pma_description.ros_common import LATCHED_QOS, STATE_QOS  # noqa: E402
+from pma_control.controller_node import ControllerNode  # noqa: E402
+
+
+@pytest.fixture(scope="module", autouse=True)
+def ros():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+class Harness:
+    def __init__(self, **params):
+        params.setdefault("diagnostics_period_s", 0.05)
+        params.setdefault("rate_hz", 200.0)
+        params.setdefault("joint_state_timeout_s", 1.0)     # robust to a loaded test machine
+        self.node = ControllerNode(parameter_overrides=[Parameter(k, value=v)
+                                                        for k, v in params.items()])
+        self.peer = Node("peer")
+        self.js = self.peer.create_publisher(JointState, "joint_states", STATE_QOS)
+        self.ref = self.peer.create_publisher(JointTrajectory, "reference_trajectory",
+                                              LATCHED_QOS)
+        self.out = {t: [] for t in ("pma/pressure_command", "pma/tension_command",
+                                    "joint_torque_command")}
+        for topic, box in self.out.items():
+            self.peer.create_subscription(JointState, topic, box.append, STATE_QOS)
+        self.diags = []
+        self.peer.create_subscription(DiagnosticArray, "/diagnostics", self.diags.append, 10)
+        self.ex = SingleThreadedExecutor()
+        self.ex.add_node(self.node)
+        self.ex.add_node(self.peer)
+        self.spin_until(lambda: self.js.get_subscription_count() > 0
+                        and self.out["pma/pressure_command"] is not None, 5.0)
+
+    @property
+    def pressures(self):
+        return self.out["pma/pressure_command"]
+
+    def spin_until(self, cond, timeout=3.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=0.005)
+            if cond():
+                return True
+        return False
+
+    def spin_for(self, seconds):
+        self.spin_until(lambda: False, seconds)
+
+    def feed(self, seconds, **state):
+        """Publish joint states every 10 ms while spinning."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.state(**state)
+            self.spin_for(0.01)
+
+    def now(self):
+        return self.peer.get_clock().now()
+
+    def state(self, q=None, qd=None, names=JOINT_NAMES, stamp=None):
+        msg = JointState()
+        msg.header.stamp = (stamp or self.now()).to_msg() if not hasattr(stamp, "sec") \
+            else stamp
+        msg.name = list(names)
+        msg.position = [0.01] * len(names) if q is None else list(q)
+        msg.velocity = [0.0] * len(names) if qd is None else list(qd)
+        self.js.publish(msg)
+        return msg
+
+    def reference(self, names=JOINT_NAMES, duration=4.0, n=41):
+        msg = JointTrajectory()
+        msg.joint_names = list(names)
+        for t in np.linspace(0.0, duration, n):
+            pt = JointTrajectoryPoint()
+            pt.positions = [0.1 * np.sin(t)] * len(names)
+            pt.velocities = [0.1 * np.cos(t)] * len(names)
+            pt.time_from_start = Duration(sec=int(t), nanosec=int((t % 1) * 1e9))
+            msg.points.append(pt)
+        self.ref.publish(msg)
+
+    def diag(self, until=None, feed=False, timeout=3.0):
+        """The controller's next diagnostics (values dict, status), or the first for which
+        until(values) holds (feed: keep the joint states coming meanwhile)."""
+        self.diags.clear()
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if feed:
+                self.state()
+            self.spin_for(0.01)
+            if self.diags:
+                st = self.diags[-1].status[0]
+                values = {kv.key: kv.value for kv in st.values}
+                if until is None or until(values):
+                    break
+                self.diags.clear()
+        return values, st
+
+    def close(self):
+        self.ex.shutdown()
+        self.node.destroy_node()
+        self.peer.destroy_node()
+
+
+@pytest.fixture
+def harness(request):
+    h = Harness(**getattr(request, "param", {}))
+    yield h
+    h.close()
+
+
+def _efforts(msg, names):
+    return np.array([msg.effort[list(msg.name).index(n)] for n in names])
+
+
+def test_pretension_before_a_reference(harness):
+    model = harness.node.model
+    assert harness.spin_until(lambda: len(harness.pressures) >= 3)
+    msg = harness.pressures[-1]
+    assert list(msg.name) == list(model.muscle_names)
+    home = model.muscle_pressure(np.full(10, model.params.pretension_n), np.zeros(6))
+    np.testing.assert_allclose(_efforts(msg, model.muscle_names), home, rtol=1e-9)
+    tension = harness.out["pma/tension_command"][-1]
+    np.testing.assert_allclose(tension.effort, model.params.pretension_n)
+    assert list(harness.out["joint_torque_command"][-1].name) == list(JOINT_NAMES)
+    # with a joint state and still no reference: the pretension at that configuration
+    q = np.full(6, 0.01)
+    harness.feed(0.1)
+    np.testing.assert_allclose(_efforts(harness.pressures[-1], model.muscle_names),
+                               model.muscle_pressure(np.full(10, model.params.pretension_n), q),
+                               rtol=1e-9)
+    values, st = harness.diag(lambda v: v["status"] == "pretension", feed=True)
+    assert values["status"] == "pretension" and values["reference"] == "none"
+
+
+def test_tracks_a_reference_and_reports_gains(harness):
+    harness.reference()
+    harness.feed(0.2)
+    values, st = harness.diag(lambda v: v["status"] == "track", feed=True)
+    assert values["status"] == "track"
+    assert values["law"] == "fuzzy" and values["kp_in_use"].startswith("[")
+    assert float(values["allocation_residual_nm"]) < 1e-6
+    assert values["rejected_total"] == "0"
+    p_max = harness.node.model.p_max
+    for msg in harness.pressures:
+        assert np.all(np.array(msg.effort) >= 0) and np.all(np.array(msg.effort) <= p_max)
+
+
+@pytest.mark.parametrize("harness", [{"trigger": "joint_states"}], indirect=True)
+def test_lockstep_answers_each_state_once_and_only_with_a_reference(harness):
+    harness.state()
+    harness.spin_for(0.2)
+    assert harness.pressures == []                    # no reference: no answer
+    harness.reference()
+    harness.spin_for(0.1)
+    sent = [harness.state() for _ in range(5) if not harness.spin_for(0.02)]
+    harness.spin_until(lambda: len(harness.pressures) >= 5)
+    harness.spin_for(0.1)
+    assert [m.header.stamp for m in harness.pressures] == [m.header.stamp for m in sent]
+
+
+BAD_STATES = {
+    "nan": dict(q=[np.nan] + [0.0] * 5),
+    "inf_velocity": dict(qd=[np.inf] + [0.0] * 5),
+    "unknown_name": dict(names=list(JOINT_NAMES[:5]) + ["elbow"]),
+    "missing_name": dict(names=list(JOINT_NAMES[:5]), q=[0.0] * 5, qd=[0.0] * 5),
+    "wrong_size": dict(q=[0.0] * 4),
+    "out_of_range": dict(q=[100.0] * 6),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_STATES))
+def test_bad_joint_states_hold_and_are_counted(harness, case):
+    harness.reference()
+    harness.feed(0.1)
+    last_good = harness.pressures[-1]
+    for _ in range(5):
+        harness.state(**BAD_STATES[case])
+        harness.spin_for(0.005)
+    values, st = harness.diag(until=lambda v: int(v["rejected_total"]) >= 5)
+    rejected = {k: int(v) for k, v in values.items() if k.startswith("rejected.")}
+    timeouts = rejected.pop("rejected.joint_state_timeout", 0)   # the good state aged meanwhile
+    assert len(rejected) == 1 and sum(rejected.values()) == 5, values
+    assert int(values["rejected_total"]) == 5 + timeouts
+    # never used: the latest valid state is still the good one, the commands keep coming
+    np.testing.assert_array_equal(harness.node.state[0], np.full(6, 0.01))
+    harness.pressures.clear()
+    assert harness.spin_until(lambda: len(harness.pressures) >= 3)
+    p_max = harness.node.model.p_max
+    for msg in harness.pressures + [last_good]:
+        assert np.all(np.isfinite(msg.effort))
+        assert np.all(np.array(msg.effort) >= 0) and np.all(np.array(msg.effort) <= p_max)
+
+
+@pytest.mark.parametrize("harness", [{"trigger": "joint_states"}], indirect=True)
+def test_lockstep_answers_a_bad_state_with_the_held_command(harness):
+    harness.reference()
+    harness.spin_for(0.1)
+    good = harness.state()
+    assert harness.spin_until(lambda: len(harness.pressures) == 1)
+    bad = harness.state(q=[np.nan] * 6)
+    assert harness.spin_until(lambda: len(harness.pressures) == 2)
+    assert harness.pressures[1].header.stamp == bad.header.stamp != good.header.stamp
+    assert list(harness.pressures[1].effort) == list(harness.pressures[0].effort)
+    values, _ = harness.diag(lambda v: "rejected.joint_state_non_finite" in v)
+    assert int(values["rejected.joint_state_non_finite"]) == 1
+
+
+@pytest.mark.parametrize("when", ["past", "future"])
+def test_stale_and_future_stamps_are_rejected(harness, when):
+    from rclpy.duration import Duration as RosDuration
+    offset = RosDuration(seconds=5.0)
+    stamp = harness.now() - offset if when == "past" else harness.now() + offset
+    harness.state(stamp=stamp)
+    key = f"rejected.joint_state_{'stale' if when == 'past' else 'future'}"
+    values, _ = harness.diag(lambda v: key in v)
+    assert int(values[key]) == 1
+    assert values["status"] == "pretension"           # never used: still no valid state
+
+
+@pytest.mark.parametrize("harness", [{"joint_state_timeout_s": 0.25}], indirect=True)
+def test_joint_state_timeout_holds_the_last_command_then_resumes(harness):
+    harness.reference()
+    harness.feed(0.05)
+    harness.spin_for(0.4)                              # no more joint states
+    values, st = harness.diag(lambda v: v["status"] == "hold")
+    assert values["status"] == "hold" and int(values["rejected.joint_state_timeout"]) > 0
+    assert st.level == b"\x02" and "joint_state_timeout" in st.message
+    harness.feed(0.1)                                  # the states come back
+    values, st = harness.diag(lambda v: v["status"] == "track", feed=True)
+    assert values["status"] == "track"
+
+
+@pytest.mark.parametrize("names", [list(JOINT_NAMES[:5]) + ["wrist"], list(JOINT_NAMES[:4])])
+def test_reference_with_wrong_joint_names_is_rejected(harness, names):
+    harness.reference(names=names)
+    harness.feed(0.2)
+    values, _ = harness.diag(lambda v: int(v["rejected_total"]) >= 1, feed=True)
+    assert values["reference"] == "none" and values["status"] == "pretension"
+    assert int(values["rejected_total"]) == 1 and "rejected.reference_" + (
+        "unknown_name" if len(names) == 6 else "missing_name") in values
+    harness.reference()                               # a good one replaces it
+    values, _ = harness.diag(lambda v: v["status"] == "track", feed=True)
+    assert values["reference"] != "none" and values["status"] == "track"
+
+
+def test_parameters_are_validated_and_applied_live(harness):
+    node = harness.node
+    bad = node.set_parameters([Parameter("kp", value=[1.0] * 5)])[0]
+    assert not bad.successful and "6 values" in bad.reason
+    bad = node.set_parameters([Parameter("kd", value=[-1.0] * 6)])[0]
+    assert not bad.successful
+    good = node.set_parameters([Parameter("law", value="ctc"),
+                                Parameter("kp", value=[500.0] * 6)])
+    assert all(r.successful for r in good)
+    assert node.core.config.law == "ctc" and node.core.config.kp[0] == 500.0
+
+
+@pytest.mark.parametrize("harness", [{"use_sim_time": True, "joint_state_timeout_s": 0.2}],
+                         indirect=True)
+def test_sim_time_stopping_with_the_simulator_is_noticed_by_the_watchdog(harness):
+    """A simulator that dies takes /clock with it: the node clock stops, so the control timer
+    does too; the steady-clock watchdog still holds and counts the timeout."""
+    from rclpy.time import Time
+    from rosgraph_msgs.msg import Clock
+    clock = harness.peer.create_publisher(Clock, "/clock", 10)
+    harness.reference()
+    t = 100.0
+    end = time.monotonic() + 0.4
+    while time.monotonic() < end:                      # the simulator runs
+        t += 0.01
+        stamp = Time(nanoseconds=int(t * 1e9))
+        clock.publish(Clock(clock=stamp.to_msg()))
+        harness.state(stamp=stamp)
+        harness.spin_for(0.01)
+    values, _ = harness.diag(lambda v: v["status"] == "track")
+    assert values["status"] == "track"
+    harness.pressures.clear()                          # ... and dies
+    values, st = harness.diag(lambda v: v["status"] == "hold", timeout=2.0)
+    assert values["status"] == "hold" and int(values["rejected.joint_state_timeout"]) >= 1
+    assert harness.pressures                            # the watchdog's held commands
+    assert all(m.header.stamp.sec <= int(t) + 1 for m in harness.pressures)
