@@ -6,9 +6,9 @@ the paper's figures. The units decide the trade-off: the optimum tracks a displa
 0.1 |dq|_1 < 0.9 |dp|, and along the arm the end point is up to ~50 times less sensitive than
 across it. In SI units the smoothness term would win even against the circle's 15 mm x offset at
 the straight-arm home pose (bending the arm costs about 1 rad, 0.1 > 0.9 * 0.011 m); in mm and
-rad the smoothness term is too weak to keep the redundant joints from wandering along the null
-space; mm and degrees track to well below 0.01 mm on the benchmark circle and keep the joint
-curves smooth (measured: see the README).
+rad it is too weak to keep the redundant joints from wandering along the null space (tens of
+degrees per period, measured); mm and degrees track the benchmark circles to 0.07 mm or better
+and keep the joint curves smooth (README).
 Bounds are the joint limits (children are clipped into the box); the muscle working range is a
 constraint handled by Deb's feasibility rules (a feasible candidate always ranks before an
 infeasible one, infeasible ones rank by their summed range excess), evaluated lazily (see
@@ -16,14 +16,14 @@ _solve_feasible).
 
 A real-coded GA, vectorized over the population with numpy (one batched kinematics call per
 generation, component-major arrays): elitism, binary tournament selection, crossover for the
-crossover fraction of the children (half BLX-0.5, half extended line recombination, which keeps
-the parents' correlation: the end point is 50 times less sensitive along the arm than across it) and Gaussian mutation for the rest, the mutation scale
-adapted by the 1/5 success rule. Each sample is warm-started from the previous solution (the
+crossover fraction of the children (half BLX-0.5, half line recombination) and Gaussian
+mutation for the rest, its scale adapted by the 1/5 success rule and its shape by the end-point
+Jacobian (mutation_shape). Each sample is warm-started from the previous solution (the
 population is that solution, its linear extrapolation, and a cloud around the extrapolation
 whose spread matches the extrapolation's end-point error). It stops at the generation limit or,
 as MATLAB's ga does, when the best fitness improved by less than `function_tolerance` over
-`stall_generations`. A sample left with a residual above `restart_tolerance_m` is re-run from a
-cloud over the whole joint box (at most `restarts` times): the straight-arm home pose is a
+`stall_generations`. A sample left with a residual above `restart_tolerance_m` is re-run from
+populations over the whole joint box (at most `restarts` times): the straight-arm home pose is a
 kinematic singularity, and the first sample of a circle from it is a global search.
 One numpy Generator seeded once per path makes a whole plan deterministic.
 """
