@@ -10,7 +10,8 @@ Tondu-Lopez coefficients from pma_description, times the plant's pma_force_scale
 eps is affine in the tendon length L, so 1 - k eps = c0 + c1 L with folded coefficients.
 `linearize` gives S and dS/dL at a length: MuJoCo applies the force as an affine-gain tendon
 actuator, P (S(L0) + S'(L0) (L - L0)), re-linearized by the plant every two physics steps; the
-second-order term it leaves out is below 1e-3 N at 1 rad/s joint speed.
+second-order term it leaves out is below 1e-4 of the force at 8 rad/s joint speed (0.2 m/s of
+tendon), far inside the model's own uncertainty.
 No rclpy import.
 """
 

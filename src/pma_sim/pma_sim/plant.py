@@ -220,6 +220,11 @@ class Plant:
         d.qfrc_applied[:] = applied
         m.dof_damping[:] = damping
 
+    def forward(self) -> None:
+        """Bring every derived quantity of `data` (sites, tendons, actuator forces, qacc) to the
+        current state; the accessors below do this themselves."""
+        self._ensure_forward()
+
     def _ensure_forward(self) -> None:
         """Derived quantities (sites, sensors, tendons, forces, qacc) of the current state.
 
@@ -235,10 +240,15 @@ class Plant:
             self._fresh = True
 
     def _settle(self) -> None:
-        """Take an IMU sample due now (it needs the sensors of the current state)."""
+        """Take an IMU sample due now: only the kinematics its sensors need (attitude, body
+        rate) are brought to the current state."""
         if self.step_count >= self.imu.next_step:
-            self._fresh = False
-            self._ensure_forward()
+            m, d = self.mj, self.data
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            mujoco.mj_sensorPos(m, d)
+            mujoco.mj_comVel(m, d)
+            mujoco.mj_sensorVel(m, d)
             self._sample_imu()
 
     def _sample_imu(self) -> None:

@@ -45,6 +45,8 @@ def test_gravity_allocation_holds_the_arm_still(params, model):
     plant = Plant(params, PlantConfig(**EXACT), 1000.0, initial_pressure_pa=pressures)
     assert np.allclose(plant.tension, tensions, rtol=1e-9)
     free = Plant(params, PlantConfig(**EXACT), 1000.0, initial_pressure_pa=0.0)
+    plant.forward()
+    free.forward()
     # the plant's muscle torques cancel the plant's gravity: no acceleration at the start ...
     assert np.abs(plant.data.qacc).max() < 1e-6 * np.abs(free.data.qacc).max()
     worst = 0.0
@@ -60,6 +62,7 @@ def test_d_a_quantization_torque_stays_within_half_a_code(params, model):
     q0 = np.zeros(6)
     _, pressures = gravity_allocation(model, q0)
     plant = Plant(params, PlantConfig(), 1000.0, initial_pressure_pa=pressures)
+    plant.forward()
     lsb = plant.p_max / 4095
     assert np.all(np.abs(plant.pressure - pressures) <= lsb / 2 + 1e-9)
     mass = np.zeros((6, 6))
@@ -86,18 +89,21 @@ def test_force_model_and_its_scale(params, model, scale):
         assert np.all(plant.data.actuator_force <= 0.0)
 
 
-def test_tension_is_affine_in_length_to_within_a_millinewton(params):
-    """MuJoCo re-linearizes the force every segment: compare with the exact law mid-motion."""
+def test_force_linearized_in_length_stays_within_2e_4_of_the_exact_law(params):
+    """MuJoCo applies the force linearized up to two steps earlier: after each step, its
+    actuator forces and tendon lengths are those of the step's start; compare with the exact
+    law there, mid-motion."""
     plant = Plant(params, PlantConfig(**EXACT), 1000.0, initial_pressure_pa=3e5)
     plant.set_state(np.zeros(6), np.array([0.0, 1.0, 0.5, 0.3, -1.0, 1.0]))   # rad/s
+    fastest = 0.0
     for _ in range(20):
         plant.step(None, 1)
+        applied = -plant.data.actuator_force
         exact = plant.muscles.tension(plant.pressure, plant.data.ten_length)
-        plant_force = -plant.data.actuator_force
-        mujoco_length = plant.data.ten_length.copy()
-        assert np.allclose(plant_force, plant.muscles.tension(plant.pressure, mujoco_length),
-                           atol=1e-3)
-        assert np.allclose(plant_force, exact, atol=1e-3)
+        assert np.all(np.abs(applied - exact) <= 2e-4 * exact)
+        assert np.abs(exact).min() > 1.0                      # the muscles are really pulling
+        fastest = max(fastest, np.abs(plant.data.qvel).max())
+    assert fastest > 5.0                                      # and fast (rad/s)
 
 
 def test_mass_inertia_and_com_perturbations(params):
