@@ -64,9 +64,16 @@ class Command:
     kp: np.ndarray             # (6,) gains in use
     kd: np.ndarray
     residual: np.ndarray = field(default_factory=lambda: np.zeros(6))   # unreached torque, N m
-    saturated: np.ndarray = field(default_factory=lambda: np.zeros(2, dtype=bool))
-    at_max: np.ndarray = field(default_factory=lambda: np.zeros(10, dtype=bool))
+    saturated: tuple = (False, False)    # per hinge: the torque was beyond the muscles' reach
+    allocation: Optional[object] = None    # the Allocation (bound flags on demand)
     reason: str = ""           # why a hold happened
+
+    @property
+    def at_max(self) -> np.ndarray:
+        """(10,) bool: tensions at F_max(L)."""
+        if self.allocation is None:
+            return np.zeros(len(self.tensions), dtype=bool)
+        return self.allocation.at_max
 
 
 class ControllerCore:
@@ -155,7 +162,7 @@ class ControllerCore:
         mass = self._crba(self._pin_model, self._pin_data, q)
         bias = self._nle(self._pin_model, self._pin_data, q, qd)
         torque = mass @ (qdd_d + kd * e_dot + kp * e) + bias          # Eq. 20 / Eq. 25
-        if not np.all(np.isfinite(torque)):
+        if not np.isfinite(torque).all():
             return self.hold(t, "non_finite_torque")
         state = self.muscles.evaluate(q)
         alloc = self.allocator.allocate(torque, state)
@@ -164,14 +171,15 @@ class ControllerCore:
             t, self.muscles.pressures(alloc.tensions, state.contractions))
         pressures = self._clamp(pressures)
         self.stats["steps"] += 1
-        if alloc.saturated[0]:
+        sat1, sat2 = alloc.saturated
+        if sat1:
             self.stats["saturated_hinge1"] += 1
-        if alloc.saturated[1]:
+        if sat2:
             self.stats["saturated_hinge2"] += 1
         if not alloc.converged:
             self.stats["allocation_not_converged"] += 1
         cmd = Command(t, "track", torque, alloc.tensions, pressures, kp, kd, alloc.residual,
-                      alloc.saturated, alloc.at_max)
+                      alloc.saturated, alloc)
         self.last_safe = cmd
         return cmd
 
@@ -201,5 +209,7 @@ class ControllerCore:
         self.rejections[reason] += 1
 
     def _clamp(self, pressures) -> np.ndarray:
-        p = np.where(np.isfinite(pressures), pressures, 0.0)
-        return np.minimum(np.maximum(p, 0.0), self.p_max)
+        p = np.minimum(np.maximum(pressures, 0.0), self.p_max)
+        if not math.isfinite(p.sum()):          # cannot happen on validated input; never send it
+            p = np.where(np.isfinite(p), p, 0.0)
+        return p

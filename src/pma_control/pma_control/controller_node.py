@@ -15,19 +15,19 @@ wrong joint names) never kills the node: it is counted in diagnostics, logged (t
 the command holds its last safe value or the pretension.
 """
 
-import math
+import sys
 import time
 from collections import deque
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
-from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from pma_description import JOINT_NAMES, ShoulderModel
+from pma_description import JOINT_NAMES, ParameterError, ShoulderModel
 from pma_description.ros_common import (LATCHED_QOS, MessageError, ParamSpec, ThrottledLogger,
                                         check_param, declare_parameters, diagnostic,
                                         diagnostic_array, joint_state_msg, main_for,
@@ -77,6 +77,19 @@ PARAMS = [
     ParamSpec("diagnostics_period_s", "Period of /diagnostics (steady clock, s)",
               range=(0.01, 60.0), read_only=True),
 ]
+
+
+def _guarded(callback):
+    """Last line of defence: an unexpected error in a callback is counted and logged, and
+    the node keeps running (the next step holds or recovers)."""
+    def run(self, *args):
+        try:
+            callback(self, *args)
+        except Exception as exc:  # noqa: BLE001 - a control loop must not die
+            self.core.count_rejection("internal_error")
+            self.log.error("internal", f"{callback.__name__}: {type(exc).__name__}: {exc}")
+    run.__name__ = callback.__name__
+    return run
 
 
 class ControllerNode(Node):
@@ -155,8 +168,9 @@ class ControllerNode(Node):
         self.core.count_rejection(reason)
         self.log.error(reason, f"rejected: {text}")
 
+    @_guarded
     def _on_joint_state(self, msg: JointState) -> None:
-        stamp_ns = Time.from_msg(msg.header.stamp).nanoseconds
+        stamp_ns = _stamp_ns(msg.header.stamp)
         state = self._parse_state(msg, stamp_ns)
         if state is not None:
             self.state = state
@@ -194,6 +208,7 @@ class ControllerNode(Node):
             return None
         return q, qd, stamp_ns
 
+    @_guarded
     def _on_reference(self, msg: JointTrajectory) -> None:
         try:
             points = [(pt.time_from_start.sec + pt.time_from_start.nanosec * 1e-9, pt.positions,
@@ -203,12 +218,17 @@ class ControllerNode(Node):
             self._reject("reference_" + _reason_key(str(exc)),
                          f"reference_trajectory: {exc}; keeping the previous reference")
             return
-        stamp_ns = Time.from_msg(msg.header.stamp).nanoseconds
+        stamp_ns = _stamp_ns(msg.header.stamp)
+        if stamp_ns < 0:
+            self._reject("reference_negative_stamp", "reference_trajectory: negative start "
+                         "stamp; keeping the previous reference")
+            return
         self.core.set_reference(traj, None if stamp_ns == 0 else stamp_ns * 1e-9)
         self.get_logger().info(f"reference: {len(points)} points, {traj.duration:.3f} s, "
                                + ("starts at the next step" if stamp_ns == 0 else
                                   f"starts at t = {stamp_ns * 1e-9:.3f} s"))
 
+    @_guarded
     def _on_timer(self) -> None:
         now = self.get_clock().now()
         t = now.nanoseconds * 1e-9
@@ -221,6 +241,7 @@ class ControllerNode(Node):
             cmd = self._timed_step(t, self.state[0], self.state[1])
         self._publish(cmd, now.to_msg())
 
+    @_guarded
     def _on_watchdog(self) -> None:
         """Hold when neither joint states nor the node clock move (steady time)."""
         wall = time.monotonic()
@@ -276,17 +297,23 @@ class ControllerNode(Node):
             values["step_us_max"] = float(np.max(steps))
         return values
 
+    @_guarded
     def _publish_diagnostics(self) -> None:
         values = self.diagnostics_values()
         cmd = self._last
         if cmd is not None and cmd.status == "hold":
             level, text = DiagnosticStatus.ERROR, f"holding: {cmd.reason}"
-        elif cmd is not None and cmd.saturated.any():
+        elif cmd is not None and any(cmd.saturated):
             level, text = DiagnosticStatus.WARN, "torque beyond the muscles' reach (saturated)"
         else:
             level, text = DiagnosticStatus.OK, "ok" if cmd is not None else "waiting"
         self.pub_diag.publish(diagnostic_array(self.get_clock().now().to_msg(), [
             diagnostic("pma_control/controller", "controller", level, text, values)]))
+
+
+def _stamp_ns(stamp) -> int:
+    """A header stamp in ns; unlike rclpy's Time.from_msg, a negative one does not raise."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 _REASONS = (("unknown", "unknown_name"), ("missing", "missing_name"),
@@ -304,7 +331,12 @@ def _reason_key(text: str) -> str:
 
 
 def main(args=None):
-    return main_for(ControllerNode, args)
+    try:
+        return main_for(ControllerNode, args)
+    except (ParameterError, ParameterException, ValueError, KeyError, OSError) as exc:
+        # a bad parameter or shoulder file: one clear line, not a traceback
+        print(f"controller: cannot start: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

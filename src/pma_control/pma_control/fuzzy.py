@@ -116,8 +116,13 @@ class PaperFuzzySystem:
     def clip_levels(self, e, ec) -> np.ndarray:
         """Clip levels of the output sets for 1-D inputs: shape (2n, 7), rows (dKp, dKd) of
         point 0, then of point 1, ..."""
-        n = e.shape[0]
-        mu = self.memberships(np.concatenate((e, ec)))           # (2n, 7)
+        return self._clip_levels_half(np.concatenate((e, ec)) * 0.5)
+
+    def _clip_levels_half(self, h) -> np.ndarray:
+        """clip_levels from h = [E of the n points, EC of the n points] / 2."""
+        n = h.shape[0] // 2
+        h = np.minimum(np.maximum(h, -self._half_range), self._half_range)
+        mu = np.maximum(1.0 - np.abs(h[:, None] - self._half_peaks), 0.0)        # (2n, 7)
         w = np.minimum(mu[:n, :, None], mu[n:, None, :]).reshape(n, 49)   # rule strengths
         c = np.maximum.reduceat(np.take(w, self._order, axis=1), self._starts, axis=1)
         return c.reshape(2 * n, 7)
@@ -134,6 +139,10 @@ class PaperFuzzySystem:
         """The fast path for 1-D float arrays of equal length n: (2n,) = dKp, dKd of point 0,
         then of point 1, ..."""
         return self.defuzzify(self.clip_levels(e, ec))
+
+    def infer_half_stacked(self, h: np.ndarray) -> np.ndarray:
+        """infer_flat from h = [E (n), EC (n)] / 2, the controller's loop form."""
+        return self.defuzzify(self._clip_levels_half(h))
 
     def infer(self, e, ec):
         """(dKp, dKd) in fuzzy units for inputs E and EC (same shape; any values, saturated)."""

@@ -84,15 +84,19 @@ class FuzzyTuner:
     def __init__(self, factors: FuzzyFactors, system: PaperFuzzySystem = None):
         self.factors = factors
         self.system = system or PaperFuzzySystem()
+        self._half_quant = 0.5 * np.concatenate([factors.ke, factors.kec])
+        self._scale = np.stack([factors.sp, factors.sd], axis=1)       # (6, 2)
+        self._base = (None, None, None)
 
     def gains(self, e, e_dot, kp, kd):
         """Adapted gains and the fuzzy outputs (dKp, dKd in fuzzy units) that gave them."""
-        f = self.factors
-        out = self.system.infer_flat(f.ke * e, f.kec * e_dot)
-        u_p, u_d = out[0::2], out[1::2]
-        kmp = np.maximum(kp + f.sp * u_p, 0.0)
-        kmd = np.maximum(kd + f.sd * u_d, 0.0)
-        return kmp, kmd, u_p, u_d
+        n = len(e)
+        h = np.concatenate((e, e_dot)) * self._half_quant           # [E of every joint, EC] / 2
+        u = self.system.infer_half_stacked(h).reshape(n, 2)         # (dKp, dKd) per joint
+        if self._base[0] is not kp or self._base[1] is not kd:          # usually the same arrays
+            self._base = (kp, kd, np.stack((kp, kd), axis=1))
+        k = np.maximum(self._base[2] + self._scale * u, 0.0)
+        return k[:, 0], k[:, 1], u[:, 0], u[:, 1]
 
 
 def fuzzy_torque(mass, bias, qdd_d, e, e_dot, kp, kd, tuner: FuzzyTuner):

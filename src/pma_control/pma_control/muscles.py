@@ -71,13 +71,13 @@ class MuscleEvaluator:
                 rot_ins = np.zeros((3, 18))
                 rot_ins[:, 9 * (hinge - 1):9 * hinge] = np.kron(np.eye(3), ins[None, :])
                 blocks_d.append(rot_ins)
-                blocks_x.append(-_skew(k) @ rot_ins)            # r x k = -[k]x r
+                blocks_x.append(_skew(k) @ rot_ins)             # -(r x k) = [k]x r
                 offsets.append(k)
             self.hinge_rows.append(rows)
         order = np.concatenate(self.hinge_rows)
         if not np.array_equal(order, np.arange(model.n_muscles)):
             raise ValueError("muscles must be ordered by hinge (pma_1..4 hinge 1, then hinge 2)")
-        # One (60, 18) map: vec(R12), vec(R23) -> [d of all muscles; r x k of all muscles].
+        # One (60, 18) map: vec(R12), vec(R23) -> [d of all muscles; -(r x k) of all muscles].
         self._map = np.vstack(blocks_d + blocks_x)
         self._offset = np.concatenate(offsets).reshape(-1, 3)
         self._split = len(self.hinge_rows[0])
@@ -100,13 +100,13 @@ class MuscleEvaluator:
         both = (self._map @ np.array(r1 + r2)).reshape(2 * self.n, 3)
         d = both[:self.n] + self._offset
         lengths = np.sqrt((d * d) @ _ONES3)
-        moment = both[self.n:] / lengths[:, None]               # (r x k) / L = dL/dq . W^-T
+        moment = both[self.n:] / lengths[:, None]               # -(r x k) / L
         k = self._split
-        # dL/dq = moment @ W^T per hinge, and the joint torque of tensions F is -J^T F.
+        # dL/dq = (r x k) / L @ W^T per hinge; the joint torque of tensions F is -J^T F.
         full = np.zeros((6, self.n))
-        np.matmul(np.array(w1), moment[:k].T, out=full[:3, :k])
-        np.matmul(np.array(w2), moment[k:].T, out=full[3:, k:])
-        np.negative(full, out=full)
+        w = np.array(w1 + w2)
+        np.matmul(w[:3], moment[:k].T, out=full[:3, :k])
+        np.matmul(w[3:], moment[k:].T, out=full[3:, k:])
         eps = self._base - lengths * self._inv_l0
         return MuscleState(lengths, eps, full, (full[:3, :k], full[3:, k:]),
                            self.max_forces(eps))

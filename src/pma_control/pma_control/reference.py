@@ -29,6 +29,7 @@ class Trajectory:
     positions: np.ndarray       # (N, n) rad
     velocities: np.ndarray      # (N, n) rad/s
     accelerations: np.ndarray   # (N, n) rad/s^2
+    segments: np.ndarray = None  # (N-1, 6, n): p0 v0 p1 v1 a0 a1 of each interval
 
     @classmethod
     def from_arrays(cls, times, positions, velocities=None, accelerations=None) -> "Trajectory":
@@ -47,7 +48,7 @@ class Trajectory:
         a = _derivative(t, v) if accelerations is None else \
             _shaped(accelerations, p.shape, "acceleration")
         _check(a, "acceleration", MAX_ABS_ACCELERATION_RAD_S2)
-        return cls(t, p, v, a)
+        return cls(t, p, v, a, np.stack([p[:-1], v[:-1], p[1:], v[1:], a[:-1], a[1:]], axis=1))
 
     @property
     def duration(self) -> float:
@@ -68,13 +69,13 @@ class Trajectory:
         s = (t - t0) / h
         s2 = s * s
         s3 = s2 * s
-        p0, p1 = self.positions[i], self.positions[i + 1]
-        v0, v1 = self.velocities[i], self.velocities[i + 1]
-        q = (2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * h * v0 \
-            + (3 * s2 - 2 * s3) * p1 + (s3 - s2) * h * v1
-        qd = (6 * s2 - 6 * s) / h * (p0 - p1) + (3 * s2 - 4 * s + 1) * v0 + (3 * s2 - 2 * s) * v1
-        a0, a1 = self.accelerations[i], self.accelerations[i + 1]
-        qdd = a0 + s * (a1 - a0)
+        d = (6 * s2 - 6 * s) / h
+        # rows: Hermite basis (q), its derivative (qd), linear weights (qdd) on p0 v0 p1 v1 a0 a1
+        basis = np.array(((2 * s3 - 3 * s2 + 1, (s3 - 2 * s2 + s) * h, 3 * s2 - 2 * s3,
+                           (s3 - s2) * h, 0.0, 0.0),
+                          (d, 3 * s2 - 4 * s + 1, -d, 3 * s2 - 2 * s, 0.0, 0.0),
+                          (0.0, 0.0, 0.0, 0.0, 1.0 - s, s)))
+        q, qd, qdd = basis @ self.segments[i]
         return q, qd, qdd
 
 

@@ -6,7 +6,7 @@ import proxsuite
 import pytest
 from scipy.optimize import lsq_linear
 
-from pma_control.allocation import ActiveSetHinge, MuscleAllocator, penalty_eps
+from pma_control.allocation import ActiveSetQP, MuscleAllocator, ProxsuiteHinge, penalty_eps
 from pma_control.muscles import MuscleEvaluator
 
 F_PRE = 60.0
@@ -92,7 +92,8 @@ def test_bounds_always_hold_and_nothing_raises(model, evaluator, rng, solver):
             lower, upper = alloc.bounds(st.f_max)
             res = alloc.allocate(tau, st)
             assert np.all(res.tensions >= lower) and np.all(res.tensions <= upper)
-            np.testing.assert_allclose(res.torque, st.torque_map @ res.tensions, atol=1e-9)
+            np.testing.assert_allclose(res.torque(tau), st.torque_map @ res.tensions, atol=1e-9)
+            assert not (res.at_max & res.at_min & (upper > lower)).any()
 
 
 def test_both_solvers_agree(model, evaluator, rng):
@@ -115,7 +116,7 @@ def test_warm_started_steps_equal_cold_solves(model, evaluator, rng):
         res = alloc.allocate(tau, st)
         lower, upper = alloc.bounds(st.f_max)
         for h, sl in enumerate(evaluator.hinge_slices):
-            cold = ActiveSetHinge(sl.stop - sl.start, eps[h]).solve(
+            cold = ActiveSetQP(sl.stop - sl.start, [eps[h]] * 3).solve(
                 st.torque_maps[h], tau[3 * h:3 * h + 3], lower[sl], upper[sl],
                 np.full(sl.stop - sl.start, F_PRE))
             assert cold.converged
@@ -129,6 +130,25 @@ def test_a_muscle_without_reach_is_pinned_at_its_maximum(model, evaluator):
     res = alloc.allocate(np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.0]), st)
     assert res.tensions[2] == pytest.approx(5.0)
     assert res.converged
+
+
+def test_one_hinge_alone_and_through_proxsuite(model, evaluator, rng):
+    """The per-hinge problem solved alone (active set, cold) and by proxsuite + polish agree
+    with the two-hinge allocation."""
+    alloc = _allocator(model, evaluator, "active_set")
+    eps = [penalty_eps(b) for b in evaluator.evaluate(np.zeros(6)).torque_maps]
+    for q, st, tau in _cases(model, evaluator, rng, 20, 3.0):
+        both = alloc.allocate(tau, st)
+        lower, upper = alloc.bounds(st.f_max)
+        for h, sl in enumerate(evaluator.hinge_slices):
+            args = (st.torque_maps[h], tau[3 * h:3 * h + 3], lower[sl], upper[sl],
+                    np.full(sl.stop - sl.start, F_PRE))
+            alone = ActiveSetQP(sl.stop - sl.start, [eps[h]] * 3).solve(*args)
+            prox = ProxsuiteHinge(sl.stop - sl.start, eps[h]).solve(*args)
+            # (1e-4 N: a saturated hinge with two free muscles solves a nearly singular block)
+            np.testing.assert_allclose(alone.tensions, both.tensions[sl], atol=1e-4)
+            np.testing.assert_allclose(prox.tensions, both.tensions[sl], atol=1e-4)
+            assert alone.saturated == both.saturated[h]
 
 
 def test_unknown_solver_is_named(model, evaluator):

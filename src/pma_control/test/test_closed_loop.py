@@ -108,7 +108,7 @@ def test_full_controller_drives_the_muscles_behind_lagging_valves(model, traject
                                    lag_s=LAG, delay_s=DELAY)
     assert not diverged
     assert all(c.status == "track" for c in commands)
-    assert not any(c.saturated.any() for c in commands)
+    assert not any(any(c.saturated) for c in commands)
     assert np.all(tracking_error(trajectory, ts, qs, 1.0) < 1.0 * DEG)
     pressures = np.array([c.pressures for c in commands])
     assert np.all(pressures >= 0) and np.all(pressures <= model.p_max)

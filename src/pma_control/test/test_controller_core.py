@@ -43,7 +43,7 @@ def test_tracking_command_realizes_the_law_torque(core, model):
     assert first.status == "track" and core.reference_time(5.5) == pytest.approx(0.5)
     cmd = core.step(5.002, q, np.zeros(6))
     np.testing.assert_allclose(model.muscle_torque(q, cmd.tensions), cmd.torque, atol=1e-6)
-    assert not cmd.saturated.any()
+    assert not any(cmd.saturated)
     assert np.all(cmd.pressures >= 0) and np.all(cmd.pressures <= model.p_max)
     assert not np.allclose(cmd.kp, KP)                # fuzzy tuning in use
 
@@ -100,3 +100,49 @@ def test_invalid_configuration_is_refused_and_the_old_one_kept(core):
     with pytest.raises(ValueError, match="lag"):
         core.configure(_config(lag_filter_s=0.0))
     assert core.config.law == "fuzzy"
+
+
+# ------------------------------------------------------------------ property-based bad input
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from hypothesis.extra import numpy as hnp  # noqa: E402
+
+from pma_control.reference import TrajectoryError, trajectory_from_points  # noqa: E402
+
+HOSTILE = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
+                    st.sampled_from([0.0, 1e-300, 1e300, -1e300, 3.2, -3.2, 49.0]))
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                  HealthCheck.function_scoped_fixture])
+@given(q=hnp.arrays(np.float64, st.integers(0, 8), elements=HOSTILE),
+       qd=hnp.arrays(np.float64, st.integers(0, 8), elements=HOSTILE),
+       t=st.one_of(st.floats(-1e9, 1e9), st.sampled_from([np.nan, np.inf])))
+def test_any_state_gives_bounded_finite_pressures(model, q, qd, t):
+    core = _CORE.setdefault("core", ControllerCore(model, _config()))
+    if core.reference is None:
+        core.set_reference(paper_trajectory(), 0.0)
+    before = sum(core.rejections.values())
+    cmd = core.step(t, q, qd)
+    assert np.all(np.isfinite(cmd.pressures))
+    assert np.all(cmd.pressures >= 0) and np.all(cmd.pressures <= model.p_max)
+    assert (cmd.status == "hold") == (sum(core.rejections.values()) == before + 1)
+
+
+_CORE = {}
+_NAMES = ("scapula_x", "scapula_y", "scapula_z", "humerus_x", "humerus_y", "humerus_z")
+
+
+@settings(max_examples=300, deadline=None)
+@given(names=st.lists(st.sampled_from(_NAMES + ("elbow", "")), max_size=8),
+       points=st.lists(st.tuples(st.one_of(st.floats(), st.integers(-5, 5)),
+                                 st.lists(HOSTILE, max_size=8), st.lists(HOSTILE, max_size=8),
+                                 st.lists(HOSTILE, max_size=8)), max_size=5))
+def test_any_reference_is_parsed_or_rejected_with_a_reason(names, points):
+    try:
+        traj = trajectory_from_points(names, points, _NAMES)
+    except TrajectoryError as exc:
+        assert str(exc)
+        return
+    q, qd, qdd = traj.sample(0.5)
+    assert q.shape == (6,) and np.all(np.isfinite(q)) and np.all(np.abs(q) <= np.pi)

@@ -89,8 +89,10 @@ class Harness:
         self.js.publish(msg)
         return msg
 
-    def reference(self, names=JOINT_NAMES, duration=4.0, n=41):
+    def reference(self, names=JOINT_NAMES, duration=4.0, n=41, stamp=None):
         msg = JointTrajectory()
+        if stamp is not None:
+            msg.header.stamp = stamp
         msg.joint_names = list(names)
         for t in np.linspace(0.0, duration, n):
             pt = JointTrajectoryPoint()
@@ -187,6 +189,9 @@ BAD_STATES = {
     "missing_name": dict(names=list(JOINT_NAMES[:5]), q=[0.0] * 5, qd=[0.0] * 5),
     "wrong_size": dict(q=[0.0] * 4),
     "out_of_range": dict(q=[100.0] * 6),
+    "empty": dict(names=[], q=[], qd=[]),
+    "oversized": dict(q=[0.0] * 1000),
+    "huge": dict(qd=[1e308] * 6),
 }
 
 
@@ -227,13 +232,16 @@ def test_lockstep_answers_a_bad_state_with_the_held_command(harness):
     assert int(values["rejected.joint_state_non_finite"]) == 1
 
 
-@pytest.mark.parametrize("when", ["past", "future"])
+@pytest.mark.parametrize("when", ["past", "future", "negative"])
 def test_stale_and_future_stamps_are_rejected(harness, when):
+    from builtin_interfaces.msg import Time as TimeMsg
     from rclpy.duration import Duration as RosDuration
     offset = RosDuration(seconds=5.0)
-    stamp = harness.now() - offset if when == "past" else harness.now() + offset
+    stamp = {"past": lambda: (harness.now() - offset).to_msg(),
+             "future": lambda: (harness.now() + offset).to_msg(),
+             "negative": lambda: TimeMsg(sec=-5, nanosec=0)}[when]()
     harness.state(stamp=stamp)
-    key = f"rejected.joint_state_{'stale' if when == 'past' else 'future'}"
+    key = f"rejected.joint_state_{'future' if when == 'future' else 'stale'}"
     values, _ = harness.diag(lambda v: key in v)
     assert int(values[key]) == 1
     assert values["status"] == "pretension"           # never used: still no valid state
@@ -263,6 +271,17 @@ def test_reference_with_wrong_joint_names_is_rejected(harness, names):
     harness.reference()                               # a good one replaces it
     values, _ = harness.diag(lambda v: v["status"] == "track", feed=True)
     assert values["reference"] != "none" and values["status"] == "track"
+
+
+def test_reference_without_points_or_with_a_negative_stamp_is_rejected(harness):
+    from builtin_interfaces.msg import Time as TimeMsg
+    harness.reference(n=0)
+    harness.diag(lambda v: int(v["rejected_total"]) >= 1, feed=True)   # depth 1: one at a time
+    harness.reference(stamp=TimeMsg(sec=-1, nanosec=0))
+    values, _ = harness.diag(lambda v: int(v["rejected_total"]) >= 2, feed=True)
+    assert int(values["rejected.reference_empty"]) == 1
+    assert int(values["rejected.reference_negative_stamp"]) == 1
+    assert values["reference"] == "none"
 
 
 def test_parameters_are_validated_and_applied_live(harness):

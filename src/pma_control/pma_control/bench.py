@@ -1,0 +1,200 @@
+"""Speed of the controller: one full step, its parts, and the fuzzy inference vs scikit-fuzzy.
+
+    python -m pma_control.bench            (or bench() from `make bench`)
+
+- Controller step (reference sample + fuzzy tuning + computed torque + allocation + pressures),
+  in process, along the paper's trajectory with a perturbed state: median and p99 per step for
+  the fuzzy and the ctc law and both allocation solvers. Goal: median < 100 us.
+  Baselines of the same run: a bare computed-torque law (Pinocchio crba + nonLinearEffects and
+  the matrix product, about the least any such controller does) and one small numpy ufunc call
+  (the unit of Python overhead on this machine).
+- Fuzzy inference for six joints against scikit-fuzzy's ControlSystemSimulation.compute on the
+  same inputs (one compute per joint, the same two-output rule base). Goal: >= 1000x.
+"""
+
+import math
+import os
+import time
+
+import numpy as np
+import yaml
+
+
+def _defaults() -> dict:
+    """The node's defaults (config/controller.yaml, installed or in the source tree)."""
+    path = None
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = os.path.join(get_package_share_directory("pma_control"), "config",
+                            "controller.yaml")
+    except Exception:  # not installed: the source tree
+        pass
+    if not path or not os.path.isfile(path):
+        path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                            "config", "controller.yaml")
+    with open(path, encoding="utf-8") as f:
+        return yaml.safe_load(f)["controller"]["ros__parameters"]
+
+
+def _core(model, law: str, solver: str):
+    from .controller_core import ControllerConfig, ControllerCore
+    from .laws import FuzzyFactors
+    p = _defaults()
+    fz = p["fuzzy"]
+    cfg = ControllerConfig(law=law, kp=np.array(p["kp"]), kd=np.array(p["kd"]),
+                           factors=FuzzyFactors(*(np.array(fz[k]) for k in
+                                                  ("ke", "kec", "sp", "sd"))),
+                           pretension_n=p["pretension_n"],
+                           valve_lag_s=p["lag_compensation"]["valve_lag_s"],
+                           lag_filter_s=p["lag_compensation"]["filter_s"],
+                           allocation_solver=solver)
+    return ControllerCore(model, cfg)
+
+
+def _trajectory():
+    from .reference import Trajectory
+    t = np.linspace(0.0, 4.0, 401)
+    w, a = math.pi / 2, math.radians(10.0)
+    pos, vel, acc = (np.zeros((t.size, 6)) for _ in range(3))
+    for j in (1, 2, 4, 5):
+        pos[:, j], vel[:, j], acc[:, j] = a * np.sin(w * t), a * w * np.cos(w * t), \
+            -a * w * w * np.sin(w * t)
+    return Trajectory.from_arrays(t, pos, vel, acc)
+
+
+def _percentiles(samples_s):
+    us = np.asarray(samples_s) * 1e6
+    return float(np.median(us)), float(np.percentile(us, 99))
+
+
+def step_timing(model, law="fuzzy", solver="active_set", steps=4000, seed=0):
+    core = _core(model, law, solver)
+    traj = _trajectory()
+    core.set_reference(traj, 0.0)
+    rng = np.random.default_rng(seed)
+    noise = rng.normal(scale=math.radians(0.3), size=(steps, 6))
+    states = [(k * 0.002, traj.sample(k * 0.002)[0] + noise[k], traj.sample(k * 0.002)[1])
+              for k in range(steps)]
+    for t, q, qd in states[:200]:          # warm up (caches, first allocations)
+        core.step(t, q, qd)
+    core.set_reference(traj, 0.0)
+    times = np.empty(steps)
+    clock = time.perf_counter
+    for k, (t, q, qd) in enumerate(states):
+        t0 = clock()
+        cmd = core.step(t, q, qd)
+        times[k] = clock() - t0
+    assert cmd.status == "track"
+    return _percentiles(times)
+
+
+def baselines(model, n=20000):
+    import pinocchio as pin
+    pm, pd = model.pinocchio
+    q, qd, u = np.full(6, 0.05), np.zeros(6), np.ones(6)
+    clock = time.perf_counter
+    times = np.empty(n)
+    for k in range(n):
+        t0 = clock()
+        _ = pin.crba(pm, pd, q) @ u + pin.nonLinearEffects(pm, pd, q, qd)
+        times[k] = clock() - t0
+    small = np.ones((12, 7))
+    ufunc = np.empty(n)
+    for k in range(n):
+        t0 = clock()
+        np.add(small, small)
+        ufunc[k] = clock() - t0
+    return _percentiles(times)[0], _percentiles(ufunc)[0]
+
+
+def _skfuzzy_simulation(n_out=241):
+    """scikit-fuzzy built from this package's definitions (the test's reference settings)."""
+    import warnings
+    warnings.filterwarnings("ignore", category=DeprecationWarning, module="skfuzzy")
+    import skfuzzy as fuzz
+    from skfuzzy import control as ctrl
+    from .fuzzy import SET_NAMES, TABLE_KD, TABLE_KP
+    e = ctrl.Antecedent(np.linspace(-6, 6, 13), "E")
+    ec = ctrl.Antecedent(np.linspace(-6, 6, 13), "EC")
+    kp = ctrl.Consequent(np.linspace(-3, 3, n_out), "dKp")
+    kd = ctrl.Consequent(np.linspace(-3, 3, n_out), "dKd")
+    for var, lo, step in ((e, -6, 2), (ec, -6, 2), (kp, -3, 1), (kd, -3, 1)):
+        for i, name in enumerate(SET_NAMES):
+            peak = lo + i * step
+            var[name] = fuzz.trimf(var.universe, [max(peak - step, lo), peak,
+                                                  min(peak + step, -lo)])
+    rules = [ctrl.Rule(e[SET_NAMES[i]] & ec[SET_NAMES[j]], out[c])
+             for out, table in ((kp, TABLE_KP), (kd, TABLE_KD))
+             for i, row in enumerate(table) for j, c in enumerate(row.split())]
+    return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
+
+
+def fuzzy_vs_skfuzzy(sets=40, seed=1):
+    from .fuzzy import PaperFuzzySystem
+    rng = np.random.default_rng(seed)
+    inputs = rng.uniform(-6, 6, size=(sets, 2, 6))
+    fis = PaperFuzzySystem()
+    ours = np.empty(sets * 200)
+    clock = time.perf_counter
+    for k in range(ours.size):
+        e, ec = inputs[k % sets]
+        t0 = clock()
+        fis.infer_flat(e, ec)
+        ours[k] = clock() - t0
+    try:
+        sim = _skfuzzy_simulation()
+    except ImportError:
+        return {"fuzzy_6joint_us_median": _percentiles(ours)[0], "skfuzzy": "not installed"}
+    theirs = np.empty(sets)
+    diff = 0.0
+    for k in range(sets):
+        e, ec = inputs[k]
+        t0 = clock()
+        out = []
+        for j in range(6):                 # scikit-fuzzy computes one point at a time
+            sim.input["E"] = e[j]
+            sim.input["EC"] = ec[j]
+            sim.compute()
+            out.append((sim.output["dKp"], sim.output["dKd"]))
+        theirs[k] = clock() - t0
+        diff = max(diff, float(np.max(np.abs(np.array(out).ravel() - fis.infer_flat(e, ec)))))
+    ours_med, theirs_med = _percentiles(ours)[0], _percentiles(theirs)[0]
+    return {"fuzzy_6joint_us_median": ours_med, "skfuzzy_6joint_us_median": theirs_med,
+            "fuzzy_speedup_vs_skfuzzy": theirs_med / ours_med,
+            "fuzzy_max_abs_diff_vs_skfuzzy": diff}
+
+
+def bench() -> dict:
+    from pma_description import ShoulderModel
+    model = ShoulderModel.load()
+    out = {}
+    ctc_law_us, ufunc_us = baselines(model)
+    out["baseline_bare_ctc_law_us"] = ctc_law_us
+    out["baseline_numpy_ufunc_us"] = ufunc_us
+    for law, solver in (("fuzzy", "active_set"), ("ctc", "active_set"),
+                        ("fuzzy", "proxsuite")):
+        med, p99 = step_timing(model, law, solver)
+        key = f"step_{law}_{solver}"
+        out[key + "_us_median"], out[key + "_us_p99"] = med, p99
+    out.update(fuzzy_vs_skfuzzy())
+    med = out["step_fuzzy_active_set_us_median"]
+    print("pma_control benchmark (in process, one controller step = reference + fuzzy tuning + "
+          "computed torque + allocation + pressures):")
+    for law, solver in (("fuzzy", "active_set"), ("ctc", "active_set"), ("fuzzy", "proxsuite")):
+        key = f"step_{law}_{solver}"
+        print(f"  step {law:5s} / {solver:10s}: median {out[key + '_us_median']:7.1f} us, "
+              f"p99 {out[key + '_us_p99']:7.1f} us")
+    print(f"  goal median < 100 us: {'met' if med < 100 else 'NOT met'} ({med:.1f} us)")
+    print(f"  baselines: bare CTC law (Pinocchio) {ctc_law_us:.1f} us "
+          f"(step = {med / ctc_law_us:.1f}x), one numpy ufunc {ufunc_us:.2f} us "
+          f"(step = {med / ufunc_us:.0f} ufunc calls)")
+    if "skfuzzy_6joint_us_median" in out:
+        print(f"  fuzzy inference, 6 joints: {out['fuzzy_6joint_us_median']:.1f} us vs "
+              f"scikit-fuzzy {out['skfuzzy_6joint_us_median'] / 1e3:.2f} ms: "
+              f"{out['fuzzy_speedup_vs_skfuzzy']:.0f}x faster (goal >= 1000x), "
+              f"max |diff| {out['fuzzy_max_abs_diff_vs_skfuzzy']:.1e}")
+    return out
+
+
+if __name__ == "__main__":
+    bench()
