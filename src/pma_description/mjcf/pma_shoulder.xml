@@ -15,26 +15,26 @@
         <site name="pma_3_origin" pos="-0.1 0.0 0.0" size="0.004"/>
         <site name="pma_4_origin" pos="0.0 -0.07 0.0" size="0.004"/>
       <body name="scapula" pos="0.0 0.0 0.17">
-        <inertial pos="0.03 0.0 -0.01" mass="0.35" fullinertia="0.0004 0.0006 0.0006 0.0 0.0 0.0"/>
+        <inertial pos="0.01 0.03 0.03" mass="0.35" fullinertia="0.0004 0.0006 0.0006 0.0 0.0 0.0"/>
         <joint name="scapula_ball" type="ball"/>
-        <geom name="scapula_bar" type="capsule" fromto="0 0 0 0.07 0.0 0.0" size="0.008"/>
+        <geom name="scapula_bar" type="capsule" fromto="0 0 0 0.0 0.07 0.07" size="0.008"/>
         <site name="scapula_imu" pos="0 0 0" size="0.006"/>
         <site name="pma_1_insertion" pos="-0.0132 -0.0048 -0.0006" size="0.004"/>
         <site name="pma_2_insertion" pos="0.0126 0.0027 0.0" size="0.004"/>
         <site name="pma_3_insertion" pos="-0.0033 -0.0067 -0.0001" size="0.004"/>
         <site name="pma_4_insertion" pos="0.0032 0.0121 -0.0001" size="0.004"/>
-        <site name="pma_5_origin" pos="-0.0113 0.03828 0.0221" size="0.004"/>
-        <site name="pma_6_origin" pos="-0.0113 0.0 0.0442" size="0.004"/>
-        <site name="pma_7_origin" pos="-0.0113 -0.03828 0.0221" size="0.004"/>
-        <site name="pma_8_origin" pos="-0.0113 -0.03828 -0.0221" size="0.004"/>
-        <site name="pma_9_origin" pos="-0.0113 0.0 -0.0442" size="0.004"/>
-        <site name="pma_10_origin" pos="-0.0113 0.03828 -0.0221" size="0.004"/>
-        <body name="humerus" pos="0.07 0.0 0.0">
-          <inertial pos="0.11 0.0 0.0" mass="0.45" fullinertia="0.00025 0.0032 0.0032 0.0 0.0 0.0"/>
+        <site name="pma_5_origin" pos="-0.0813 0.10828 0.0921" size="0.004"/>
+        <site name="pma_6_origin" pos="-0.0813 0.07 0.1142" size="0.004"/>
+        <site name="pma_7_origin" pos="-0.0813 0.03172 0.0921" size="0.004"/>
+        <site name="pma_8_origin" pos="-0.0813 0.03172 0.0479" size="0.004"/>
+        <site name="pma_9_origin" pos="-0.0813 0.07 0.0258" size="0.004"/>
+        <site name="pma_10_origin" pos="-0.0813 0.10828 0.0479" size="0.004"/>
+        <body name="humerus" pos="0.0 0.07 0.07">
+          <inertial pos="0.1364 -0.022 -0.0132" mass="0.45" fullinertia="0.00036896 0.0036438 0.0036998 0.00054231 0.00032538 -5.2481e-05"/>
           <joint name="humerus_ball" type="ball"/>
-          <geom name="humerus_bar" type="capsule" fromto="0 0 0 0.25 0.0 0.0" size="0.008"/>
+          <geom name="humerus_bar" type="capsule" fromto="0 0 0 0.31 -0.05 -0.03" size="0.008"/>
           <site name="humerus_imu" pos="0 0 0" size="0.006"/>
-          <site name="end_point" pos="0.25 0.0 0.0" size="0.006"/>
+          <site name="end_point" pos="0.31 -0.05 -0.03" size="0.006"/>
           <site name="pma_5_insertion" pos="0.04 0.0 0.0262" size="0.004"/>
         <site name="pma_6_insertion" pos="0.04 0.02269 0.0131" size="0.004"/>
         <site name="pma_7_insertion" pos="0.04 -0.02269 -0.0131" size="0.004"/>

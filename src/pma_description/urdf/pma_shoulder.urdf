@@ -6,7 +6,7 @@
   <link name="scapula_y_link"/>
   <link name="scapula">
     <inertial>
-      <origin xyz="0.03 0.0 -0.01" rpy="0 0 0"/>
+      <origin xyz="0.01 0.03 0.03" rpy="0 0 0"/>
       <mass value="0.35"/>
       <inertia ixx="0.0004" ixy="0.0" ixz="0.0" iyy="0.0006" iyz="0.0" izz="0.0006"/>
     </inertial>
@@ -36,15 +36,15 @@
   <link name="humerus_y_link"/>
   <link name="humerus">
     <inertial>
-      <origin xyz="0.11 0.0 0.0" rpy="0 0 0"/>
+      <origin xyz="0.1364 -0.022 -0.0132" rpy="0 0 0"/>
       <mass value="0.45"/>
-      <inertia ixx="0.00025" ixy="0.0" ixz="0.0" iyy="0.0032" iyz="0.0" izz="0.0032"/>
+      <inertia ixx="0.00036896" ixy="0.00054231" ixz="0.00032538" iyy="0.0036438" iyz="-5.2481e-05" izz="0.0036998"/>
     </inertial>
   </link>
   <joint name="humerus_x" type="revolute">
     <parent link="scapula"/>
     <child link="humerus_x_link"/>
-    <origin xyz="0.07 0.0 0.0" rpy="0 0 0"/>
+    <origin xyz="0.0 0.07 0.07" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
     <limit lower="-0.2094" upper="0.2094" effort="50.0" velocity="5.0"/>
   </joint>
@@ -66,7 +66,7 @@
   <joint name="end_point_joint" type="fixed">
     <parent link="humerus"/>
     <child link="end_point"/>
-    <origin xyz="0.25 0.0 0.0" rpy="0 0 0"/>
+    <origin xyz="0.31 -0.05 -0.03" rpy="0 0 0"/>
   </joint>
   <link name="pma_1_origin"/>
   <joint name="pma_1_origin_joint" type="fixed">
@@ -120,7 +120,7 @@
   <joint name="pma_5_origin_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_5_origin"/>
-    <origin xyz="-0.0113 0.03828 0.0221" rpy="0 0 0"/>
+    <origin xyz="-0.0813 0.10828 0.0921" rpy="0 0 0"/>
   </joint>
   <link name="pma_5_insertion"/>
   <joint name="pma_5_insertion_joint" type="fixed">
@@ -132,7 +132,7 @@
   <joint name="pma_6_origin_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_6_origin"/>
-    <origin xyz="-0.0113 0.0 0.0442" rpy="0 0 0"/>
+    <origin xyz="-0.0813 0.07 0.1142" rpy="0 0 0"/>
   </joint>
   <link name="pma_6_insertion"/>
   <joint name="pma_6_insertion_joint" type="fixed">
@@ -144,7 +144,7 @@
   <joint name="pma_7_origin_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_7_origin"/>
-    <origin xyz="-0.0113 -0.03828 0.0221" rpy="0 0 0"/>
+    <origin xyz="-0.0813 0.03172 0.0921" rpy="0 0 0"/>
   </joint>
   <link name="pma_7_insertion"/>
   <joint name="pma_7_insertion_joint" type="fixed">
@@ -156,7 +156,7 @@
   <joint name="pma_8_origin_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_8_origin"/>
-    <origin xyz="-0.0113 -0.03828 -0.0221" rpy="0 0 0"/>
+    <origin xyz="-0.0813 0.03172 0.0479" rpy="0 0 0"/>
   </joint>
   <link name="pma_8_insertion"/>
   <joint name="pma_8_insertion_joint" type="fixed">
@@ -168,7 +168,7 @@
   <joint name="pma_9_origin_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_9_origin"/>
-    <origin xyz="-0.0113 0.0 -0.0442" rpy="0 0 0"/>
+    <origin xyz="-0.0813 0.07 0.0258" rpy="0 0 0"/>
   </joint>
   <link name="pma_9_insertion"/>
   <joint name="pma_9_insertion_joint" type="fixed">
@@ -180,7 +180,7 @@
   <joint name="pma_10_origin_joint" type="fixed">
     <parent link="scapula"/>
     <child link="pma_10_origin"/>
-    <origin xyz="-0.0113 0.03828 -0.0221" rpy="0 0 0"/>
+    <origin xyz="-0.0813 0.10828 0.0479" rpy="0 0 0"/>
   </joint>
   <link name="pma_10_insertion"/>
   <joint name="pma_10_insertion_joint" type="fixed">
