@@ -19,3 +19,4 @@ planner:
     tolerance_m: 0.001
     fit_tolerance_m: 0.0001
     params_file: ""
+    trajectory_file: ""             # replay a pma-plan CSV instead of planning

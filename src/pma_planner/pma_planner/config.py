@@ -48,6 +48,8 @@ SETTINGS = (
     Setting("fit_tolerance_m", "Fourier order rule: the smallest order whose fitted end-point "
             "error is within this on every axis (m)", (1e-9, 1.0)),
     Setting("params_file", "Shoulder parameters YAML; empty: pma_description's default"),
+    Setting("trajectory_file", "Replay this trajectory CSV (as pma-plan writes it) instead of "
+            "planning; empty: plan from the settings above"),
 )
 
 
@@ -71,6 +73,7 @@ class PlanConfig:
     tolerance_m: float
     fit_tolerance_m: float
     params_file: str
+    trajectory_file: str = ""
 
     def with_(self, **changes) -> "PlanConfig":
         return replace(self, **changes)

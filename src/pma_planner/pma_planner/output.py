@@ -24,6 +24,24 @@ def write_csv(plan: Plan, path: str) -> str:
     return path
 
 
+def read_csv(path: str, joint_names) -> tuple:
+    """(t, q, qd, qdd) from a trajectory CSV of write_csv; errors name the file and the column."""
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"trajectory file not found: {path}")
+    with open(path, encoding="utf-8") as f:
+        header = f.readline().strip().split(",")
+    expected = csv_columns(joint_names)
+    if header != expected:
+        bad = next((h for h, e in zip(header + [""] * len(expected), expected) if h != e), "")
+        raise ValueError(f"{path}: columns must be {','.join(expected)}; first mismatch {bad!r}")
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    if data.shape[0] < 2 or not np.all(np.isfinite(data)):
+        raise ValueError(f"{path}: needs at least two rows of finite numbers")
+    if np.any(np.diff(data[:, 0]) <= 0) or data[0, 0] < 0:
+        raise ValueError(f"{path}: column t must start at >= 0 and increase strictly")
+    return data[:, 0], data[:, 1::3], data[:, 2::3], data[:, 3::3]
+
+
 def write_figure(plan: Plan, path: str) -> str:
     """Desired vs achieved end path (Fig. 3), its error over time, joint curves raw vs fitted
     (Figs. 4-5)."""

@@ -10,6 +10,8 @@ good trajectory stays latched.
 import math
 import threading
 
+import numpy as np
+
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
@@ -20,6 +22,7 @@ from pma_description.ros_common import (LATCHED_QOS, ParamSpec, declare_paramete
                                         make_param_validator)
 
 from .config import CONFIG_FILE, NODE_NAME, SETTINGS, PlanConfig
+from .output import read_csv
 from .plan import Plan, plan
 
 PARAMS = [ParamSpec(s.name, s.description, s.range, s.choices) for s in SETTINGS]
@@ -29,11 +32,15 @@ DIAG_NAME = "planner: reference_trajectory"
 
 def trajectory_msg(result: Plan) -> JointTrajectory:
     """The fitted trajectory; header.stamp zero = start at the controller's first step."""
+    return _msg(result.joint_names, result.t, result.q, result.qd, result.qdd)
+
+
+def _msg(joint_names, times, qs, qds, qdds) -> JointTrajectory:
     msg = JointTrajectory()
-    msg.joint_names = list(result.joint_names)
+    msg.joint_names = list(joint_names)
     points = []
-    for t, q, qd, qdd in zip(result.t.tolist(), result.q.tolist(), result.qd.tolist(),
-                             result.qdd.tolist()):
+    for t, q, qd, qdd in zip(np.asarray(times).tolist(), np.asarray(qs).tolist(),
+                             np.asarray(qds).tolist(), np.asarray(qdds).tolist()):
         sec = int(math.floor(t))
         nsec = int(round((t - sec) * 1e9))
         if nsec >= 1_000_000_000:
@@ -96,8 +103,25 @@ class PlannerNode(Node):
                 with self._cv:
                     self._busy = False
 
+    def _replay(self, cfg: PlanConfig) -> None:
+        """Publish a trajectory CSV as it is (planned offline, e.g. by pma-plan)."""
+        from pma_description import JOINT_NAMES
+        t, q, qd, qdd = read_csv(cfg.trajectory_file, JOINT_NAMES)
+        self.pub.publish(_msg(JOINT_NAMES, t, q, qd, qdd))
+        self.plans_published += 1
+        text = f"{len(t)} points replayed from {cfg.trajectory_file}"
+        self._status = diagnostic(DIAG_NAME, "pma_planner", DiagnosticStatus.OK, text,
+                                  {"trajectory_file": cfg.trajectory_file,
+                                   "duration_s": float(t[-1]),
+                                   "plans_published": self.plans_published,
+                                   "plans_failed": self.plans_failed})
+        self.get_logger().info(f"published {text}")
+        self._publish_diagnostics()
+
     def _plan_and_publish(self, cfg: PlanConfig) -> None:
         try:
+            if cfg.trajectory_file:
+                return self._replay(cfg)
             result = plan(cfg)
             msg = trajectory_msg(result)
         except Exception as exc:  # a bad plan must never kill the node: report, keep the last
