@@ -28,6 +28,9 @@ from .report import comparison_rows, markdown_table, plot_circle_run, plot_joint
     write_report
 
 SCENARIOS = ("joint_sine", "circle")
+RECORDED_TOPICS = ("/reference_trajectory", "/joint_states", "/sim/ground_truth/joint_states",
+                   "/sim/ground_truth/end_point", "/pma/pressure_command", "/pma/pressure",
+                   "/pma/tension_command", "/joint_torque_command", "/diagnostics")
 CONTROLLERS = ("ctc", "fuzzy")
 
 
@@ -53,6 +56,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--timeout-s", type=float, default=600.0,
                    help="wall-clock limit of one run")
     p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.add_argument("--verbose", action="store_true",
+                   help="echo the nodes' output (always in OUT/logs/<run>/)")
     return p
 
 
@@ -120,16 +125,18 @@ class Progress:
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         t0, last = time.monotonic(), 0.0
+        tty = sys.stderr.isatty()
+        end = "\r" if tty else "\n"
         while not self._stop.is_set():
             ex.spin_once(timeout_sec=0.1)
             now = time.monotonic()
-            if now - last > 0.5:
+            if now - last > (0.5 if tty else 5.0):
                 last = now
                 frac = min(self.sim_time / self.total, 1.0) if self.total > 0 else 0.0
                 bar = "#" * int(30 * frac)
                 rate = self.sim_time / max(now - t0, 1e-9)
-                sys.stderr.write(f"\r  {self.label:<18} [{bar:<30}] {self.sim_time:5.1f}/"
-                                 f"{self.total:.1f} s sim ({rate:.1f}x)")
+                sys.stderr.write(f"  {self.label:<18} [{bar:<30}] {self.sim_time:5.1f}/"
+                                 f"{self.total:.1f} s sim ({rate:.1f}x real time){end}")
                 sys.stderr.flush()
         node.destroy_node()
         ex.shutdown()
@@ -153,6 +160,8 @@ def write_run_params(path: str, cfg, law: str, plant: str, sim_time_s: float,
         "planner": {"ros__parameters": planner},
         "controller": {"ros__parameters": {"law": law}},
         "mujoco_sim": {"ros__parameters": {"plant_file": plant, "max_sim_time_s": sim_time_s}},
+        # What the metrics and a later look need; the simulator builds no topic nobody hears.
+        "recorder": {"ros__parameters": {"topics": list(RECORDED_TOPICS)}},
     }
     with open(path, "w", encoding="utf-8") as f:
         yaml.safe_dump(data, f, sort_keys=False)
@@ -160,7 +169,7 @@ def write_run_params(path: str, cfg, law: str, plant: str, sim_time_s: float,
 
 
 def run_graph(out_dir: str, name: str, params_file: str, sim_time_s: float, timeout_s: float,
-              quiet: bool) -> str:
+              quiet: bool, verbose: bool = False) -> str:
     """Launch sim.launch.yaml for one run; returns the bag directory."""
     from .launch_runner import LaunchRunner
     bag = os.path.join(out_dir, name)
@@ -172,7 +181,7 @@ def run_graph(out_dir: str, name: str, params_file: str, sim_time_s: float, time
     os.makedirs(log_dir, exist_ok=True)
     runner = LaunchRunner("sim.launch.yaml", {"bag": bag, "overrides": params_file},
                           package="pma_bringup", env=env, log_dir=log_dir,
-                          echo=(lambda line: None) if not quiet else None)
+                          echo=None if verbose else (lambda line: None))
     progress = Progress(domain, name, sim_time_s, not quiet).start()
     try:
         code = runner.run(timeout=timeout_s)
@@ -261,7 +270,8 @@ def _main(args) -> int:
             params = write_run_params(os.path.join(out, f"{name}_params.yaml"), cfg, law,
                                       plant, sim_time, csv)
             print(f"running {name} ({sim_time:.1f} s simulated, lockstep)", flush=True)
-            bag = run_graph(out, name, params, sim_time, args.timeout_s, args.quiet)
+            bag = run_graph(out, name, params, sim_time, args.timeout_s, args.quiet,
+                            args.verbose)
             metrics, series = evaluate(bag, model, result.steady_start_s)
             fig = f"{name}.png"
             if scenario == "joint_sine":
