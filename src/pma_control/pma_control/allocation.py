@@ -268,9 +268,9 @@ class MuscleAllocator:
         self.solver = solver
 
     def bounds(self, f_max):
-        """F_min <= F <= F_max(L); where F_max < F_min the muscle is pinned at F_max."""
-        upper = np.maximum(f_max, 0.0)
-        return np.minimum(self.f_min, upper), upper
+        """F_min <= F <= F_max(L) (>= 0: the force law's shape is); where F_max < F_min the
+        muscle is pinned at F_max."""
+        return np.minimum(self.f_min, f_max), f_max
 
     def allocate(self, tau, state) -> Allocation:
         lower, upper = self.bounds(state.f_max)

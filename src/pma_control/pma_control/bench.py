@@ -79,13 +79,16 @@ def step_timing(model, law="fuzzy", solver="active_set", steps=4000, seed=0):
         core.step(t, q, qd)
     core.set_reference(traj, 0.0)
     times = np.empty(steps)
-    clock = time.perf_counter
+    cpu = np.empty(steps)
+    clock, thread = time.perf_counter, time.thread_time
     for k, (t, q, qd) in enumerate(states):
+        c0 = thread()
         t0 = clock()
         cmd = core.step(t, q, qd)
         times[k] = clock() - t0
+        cpu[k] = thread() - c0
     assert cmd.status == "track"
-    return _percentiles(times)
+    return _percentiles(times) + (_percentiles(cpu)[0],)
 
 
 def baselines(model, n=20000):
@@ -173,17 +176,20 @@ def bench() -> dict:
     out["baseline_numpy_ufunc_us"] = ufunc_us
     for law, solver in (("fuzzy", "active_set"), ("ctc", "active_set"),
                         ("fuzzy", "proxsuite")):
-        med, p99 = step_timing(model, law, solver)
+        med, p99, cpu = step_timing(model, law, solver)
         key = f"step_{law}_{solver}"
-        out[key + "_us_median"], out[key + "_us_p99"] = med, p99
+        out[key + "_us_median"], out[key + "_us_p99"], out[key + "_cpu_us_median"] = \
+            med, p99, cpu
     out.update(fuzzy_vs_skfuzzy())
     med = out["step_fuzzy_active_set_us_median"]
+    out["step_in_ufunc_calls"] = med / ufunc_us
     print("pma_control benchmark (in process, one controller step = reference + fuzzy tuning + "
           "computed torque + allocation + pressures):")
     for law, solver in (("fuzzy", "active_set"), ("ctc", "active_set"), ("fuzzy", "proxsuite")):
         key = f"step_{law}_{solver}"
         print(f"  step {law:5s} / {solver:10s}: median {out[key + '_us_median']:7.1f} us, "
-              f"p99 {out[key + '_us_p99']:7.1f} us")
+              f"p99 {out[key + '_us_p99']:7.1f} us (thread CPU median "
+              f"{out[key + '_cpu_us_median']:.1f} us)")
     print(f"  goal median < 100 us: {'met' if med < 100 else 'NOT met'} ({med:.1f} us)")
     print(f"  baselines: bare CTC law (Pinocchio) {ctc_law_us:.1f} us "
           f"(step = {med / ctc_law_us:.1f}x), one numpy ufunc {ufunc_us:.2f} us "

@@ -5,8 +5,9 @@
     command = core.step(t, q, qd)
 
 `step` never raises on bad input: a state that cannot be used (wrong size, NaN/inf, beyond
-physical bounds) gives back the last safe command or, before any, the pretension, and is counted
-in `rejections`. The pressures of every command lie in [0, p_max] per muscle.
+physical bounds) gives back the last safe command or, before any, the pretension. Rejected inputs
+are counted in `rejections`, held steps in `holds` (both by reason). The pressures of every
+command lie in [0, p_max] per muscle.
 """
 
 import math
@@ -88,7 +89,8 @@ class ControllerCore:
         self._nle = pinocchio.nonLinearEffects
         self.reference: Optional[Trajectory] = None
         self._start: Optional[float] = None
-        self.rejections = Counter()
+        self.rejections = Counter()             # inputs refused, by reason
+        self.holds = Counter()                  # steps that held the last safe command
         self.stats = Counter()                  # steps, saturated steps per hinge, holds
         self.last_safe: Optional[Command] = None
         self.configure(config)
@@ -140,12 +142,12 @@ class ControllerCore:
         try:
             q = np.asarray(q, dtype=float)
             qd = np.asarray(qd, dtype=float)
+            reason = None if math.isfinite(t) else "non_finite_time"
         except (TypeError, ValueError):
-            return self.hold(t, "wrong_type")
-        if not math.isfinite(t):
-            return self.hold(t, "non_finite_time")
-        reason = self.check_state(q, qd)
+            reason = "wrong_type"
+        reason = reason or self.check_state(q, qd)
         if reason is not None:
+            self.rejections[reason] += 1
             return self.hold(t, reason)
         if self.reference is None:
             return self.pretension_command(t, q)
@@ -197,8 +199,8 @@ class ControllerCore:
         return cmd
 
     def hold(self, t: float, reason: str) -> Command:
-        """The last safe command (or the pretension at home), re-stamped; counts the reason."""
-        self.rejections[reason] += 1
+        """The last safe command (or the pretension at home), re-stamped; counted by reason."""
+        self.holds[reason] += 1
         self.stats["holds"] += 1
         if self.last_safe is None:
             self.pretension_command(t)

@@ -283,6 +283,8 @@ class ControllerNode(Node):
                   "rejected_total": sum(core.rejections.values())}
         for reason, count in sorted(core.rejections.items()):
             values[f"rejected.{reason}"] = count
+        for reason, count in sorted(core.holds.items()):
+            values[f"held.{reason}"] = count
         if cmd is not None:
             values.update({
                 "kp_in_use": cmd.kp, "kd_in_use": cmd.kd,

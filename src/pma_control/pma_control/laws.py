@@ -164,6 +164,7 @@ class LagCompensator:
         self._z = None
         self._t = None
         self._y = None
+        self._dt = None
 
     def reset(self) -> None:
         self._z = self._t = self._y = None
@@ -178,10 +179,12 @@ class LagCompensator:
             self._y = self._z
         else:
             dt = t - self._t
-            a_f = -math.expm1(-dt / self.filter_s)
-            a_l = -math.expm1(-dt / self.lag_s)
+            if dt != self._dt:                      # the period is usually constant
+                self._dt = dt
+                self._a_f = -math.expm1(-dt / self.filter_s)
+                self._gain = self._a_f / -math.expm1(-dt / self.lag_s)
             step = x - self._z
-            self._y = self._z + (a_f / a_l) * step
-            self._z = self._z + a_f * step
+            self._y = self._z + self._gain * step
+            self._z = self._z + self._a_f * step
         self._t = t
         return self._y

@@ -89,7 +89,7 @@ def test_hostile_states_never_leave_the_pressure_bounds(core, model, rng):
         cmd = core.step(0.002 * k, q, qd)
         assert np.all(cmd.pressures >= 0) and np.all(cmd.pressures <= model.p_max)
         assert np.all(np.isfinite(cmd.pressures))
-    assert sum(core.rejections.values()) == core.stats["holds"] > 0
+    assert sum(core.rejections.values()) == sum(core.holds.values()) == core.stats["holds"] > 0
 
 
 def test_invalid_configuration_is_refused_and_the_old_one_kept(core):
@@ -146,3 +146,12 @@ def test_any_reference_is_parsed_or_rejected_with_a_reason(names, points):
         return
     q, qd, qdd = traj.sample(0.5)
     assert q.shape == (6,) and np.all(np.isfinite(q)) and np.all(np.abs(q) <= np.pi)
+
+
+def test_bench_runs(model):
+    """bench.py is not a timed test; this only keeps it runnable."""
+    from pma_control import bench
+    med, p99, cpu = bench.step_timing(model, steps=20)
+    assert 0 < med <= p99 and cpu > 0
+    out = bench.fuzzy_vs_skfuzzy(sets=1)
+    assert out["fuzzy_max_abs_diff_vs_skfuzzy"] < 1e-3

@@ -205,9 +205,8 @@ def test_bad_joint_states_hold_and_are_counted(harness, case):
         harness.spin_for(0.005)
     values, st = harness.diag(until=lambda v: int(v["rejected_total"]) >= 5)
     rejected = {k: int(v) for k, v in values.items() if k.startswith("rejected.")}
-    timeouts = rejected.pop("rejected.joint_state_timeout", 0)   # the good state aged meanwhile
     assert len(rejected) == 1 and sum(rejected.values()) == 5, values
-    assert int(values["rejected_total"]) == 5 + timeouts
+    assert int(values["rejected_total"]) == 5
     # never used: the latest valid state is still the good one, the commands keep coming
     np.testing.assert_array_equal(harness.node.state[0], np.full(6, 0.01))
     harness.pressures.clear()
@@ -230,6 +229,7 @@ def test_lockstep_answers_a_bad_state_with_the_held_command(harness):
     assert list(harness.pressures[1].effort) == list(harness.pressures[0].effort)
     values, _ = harness.diag(lambda v: "rejected.joint_state_non_finite" in v)
     assert int(values["rejected.joint_state_non_finite"]) == 1
+    assert int(values["rejected_total"]) == 1 and int(values["held.rejected_joint_state"]) == 1
 
 
 @pytest.mark.parametrize("when", ["past", "future", "negative"])
@@ -253,7 +253,7 @@ def test_joint_state_timeout_holds_the_last_command_then_resumes(harness):
     harness.feed(0.05)
     harness.spin_for(0.4)                              # no more joint states
     values, st = harness.diag(lambda v: v["status"] == "hold")
-    assert values["status"] == "hold" and int(values["rejected.joint_state_timeout"]) > 0
+    assert values["status"] == "hold" and int(values["held.joint_state_timeout"]) > 0
     assert st.level == b"\x02" and "joint_state_timeout" in st.message
     harness.feed(0.1)                                  # the states come back
     values, st = harness.diag(lambda v: v["status"] == "track", feed=True)
@@ -317,6 +317,6 @@ def test_sim_time_stopping_with_the_simulator_is_noticed_by_the_watchdog(harness
     assert values["status"] == "track"
     harness.pressures.clear()                          # ... and dies
     values, st = harness.diag(lambda v: v["status"] == "hold", timeout=2.0)
-    assert values["status"] == "hold" and int(values["rejected.joint_state_timeout"]) >= 1
+    assert values["status"] == "hold" and int(values["held.joint_state_timeout"]) >= 1
     assert harness.pressures                            # the watchdog's held commands
     assert all(m.header.stamp.sec <= int(t) + 1 for m in harness.pressures)
