@@ -193,14 +193,13 @@ class ControllerNode(Node):
             self._reject(reason, f"joint_states: {exc}")
             return None
         now_ns = self.get_clock().now().nanoseconds
+        age = (now_ns - stamp_ns) * 1e-9
         if stamp_ns < now_ns - self.timeout_ns:
-            self._reject("joint_state_stale", f"joint_states stamped {(now_ns - stamp_ns) * 1e-9:.3f}"
-                         " s in the past (joint_state_timeout_s "
-                         f"{self.timeout_ns * 1e-9:g})")
+            self._reject("joint_state_stale", f"joint_states stamped {age:.3f} s in the past "
+                         f"(joint_state_timeout_s {self.timeout_ns * 1e-9:g})")
             return None
         if stamp_ns > now_ns + self.timeout_ns:
-            self._reject("joint_state_future", f"joint_states stamped {(stamp_ns - now_ns) * 1e-9:.3f}"
-                         " s in the future")
+            self._reject("joint_state_future", f"joint_states stamped {-age:.3f} s in the future")
             return None
         reason = self.core.check_state(q, qd)
         if reason is not None:

@@ -15,17 +15,19 @@ linearization a joint is a double integrator behind that lag, but computed torqu
 model's h(q, qd) back through it, and this shoulder has a light mode (the two hinges' x rotations,
 inertia ~1e-4 kg m^2) with a strong gravitational anti-stiffness (eigenvalues of M^-1 dG/dq down
 to about -1700 s^-2 while the arm is held out): behind a 30 ms lag its delayed compensation makes
-every (Kp, Kd) unstable, the paper's 3750/35 (zeta = 0.29) included (modal analysis of
-s^2 + L(s)(Kd s + Kp) + (1 - L(s)) k = 0 over those k, and test_closed_loop.py). So what the
-actuators receive goes through `LagCompensator`, a lead (Ta s + 1)/(Tf s + 1) with Ta = 30 ms (the
-valve lag) and Tf = 5 ms, which leaves an effective lag of 5 ms + 6 ms delay: the controller
+the paper's 3750/35 (zeta = 0.29) unstable, and a damping-ratio rule on the raw lag (120/26)
+too (`modal_real_part`, and test_closed_loop.py); only heavily damped, slow gains survive
+(300/80: 3-4 deg errors, diverging at a 45 ms lag). So what the
+actuators receive goes through `LagCompensator`, a lead (Ta s + 1)/(Tf s + 1) with Ta = 30 ms
+(the valve lag) and Tf = 5 ms, which leaves an effective lag of 5 ms + 6 ms delay: the controller
 filters the pressure commands (the valves lag on pressure; filtering there tracked better than
-filtering the torque on the muscle-driven plant), the rigid-model test the torque. `design_gains` then writes
-Kp = wn^2, Kd = 2 zeta wn with zeta = 1.2 and takes the largest wn whose phase margin behind that
-residual lag stays >= 30 deg over the whole range the fuzzy tuning moves the gains to (+-30 %):
-wn = 29 rad/s, rounded down to Kp = 800 s^-2, Kd = 68 s^-1 for every joint (wn = 28.3 rad/s,
-zeta = 1.2). The modal analysis keeps all modes stable for a true valve lag of 15 to 40 ms with the
-30 ms compensation; test_closed_loop.py shows it in simulation, rigid and muscle-driven.
+filtering the torque on the muscle-driven plant), the rigid-model test the torque.
+`design_gains` then writes Kp = wn^2, Kd = 2 zeta wn with zeta = 1.2 and takes the largest wn
+whose phase margin behind that residual lag stays >= 30 deg over the whole range the fuzzy tuning
+moves the gains to (+-30 %): wn = 29 rad/s, rounded down to Kp = 800 s^-2, Kd = 68 s^-1 for every
+joint (wn = 28.3 rad/s, zeta = 1.2). `modal_real_part` keeps every gravity mode stable with these
+gains for a true valve lag of 15 to 40 ms under the 30 ms compensation (test_laws.py), and
+test_closed_loop.py shows it in simulation, rigid and muscle-driven.
 
 Fuzzy factors (`derive_fuzzy_factors`), per joint:
 - ke = 6 / e_max: E reaches the universe's end at e_max = 1 deg, about the paper's largest
@@ -139,6 +141,29 @@ def design_gains(lag_s: float = 0.005, delay_s: float = 0.006, zeta: float = 1.2
                                 gain_change) >= min_phase_margin_deg
         lo, hi = (wn, hi) if ok else (lo, wn)
     return lo, lo * lo, 2 * zeta * lo
+
+
+def modal_real_part(kp: float, kd: float, k: float, lag_s: float, delay_s: float,
+                    compensation=(0.0, 0.0), pade_order: int = 3) -> float:
+    """Largest real part of the closed-loop poles of one gravity mode.
+
+    With equal gains on all joints, computed torque behind an actuator L(s) decouples along the
+    eigenvectors of M^-1 dG/dq (eigenvalue k): s^2 + L(s)(Kd s + Kp) + (1 - L(s)) k = 0, where
+    L = e^(-sT) / (lag s + 1), times the lead (Ta s + 1) / (Tf s + 1) of `compensation` = (Ta, Tf)
+    if any; the delay as a Pade approximant. > 0: that mode is unstable.
+    """
+    from numpy.polynomial import polynomial as P
+    n = pade_order
+    c = [math.factorial(2 * n - j) * math.factorial(n)
+         / (math.factorial(2 * n) * math.factorial(j) * math.factorial(n - j)) for j in range(n + 1)]
+    num = np.array([c[j] * (-delay_s) ** j for j in range(n + 1)])       # ascending powers
+    den = P.polymul(np.array([c[j] * delay_s ** j for j in range(n + 1)]), [1.0, lag_s])
+    ta, tf = compensation
+    if ta > 0:
+        num, den = P.polymul(num, [1.0, ta]), P.polymul(den, [1.0, tf])
+    char = P.polyadd(P.polyadd(P.polymul([0.0, 0.0, 1.0], den), P.polymul(num, [kp, kd])),
+                     P.polymul(P.polysub(den, num), [k]))
+    return float(np.max(P.polyroots(char).real))
 
 
 # ------------------------------------------------------------------------ lag compensation

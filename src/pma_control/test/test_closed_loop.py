@@ -61,7 +61,7 @@ def test_paper_gains_diverge_behind_the_valve_lag(model, trajectory, fuzzy):
         assert diverged
 
 
-def test_no_gains_hold_the_lag_without_compensation(model, trajectory, defaults):
+def test_defaults_diverge_without_the_lag_compensation(model, trajectory, defaults):
     kp, kd, _, _ = defaults
     ts, qs, _, diverged = simulate(model, _law(model, trajectory, kp, kd, False), 2.0,
                                    lag_s=LAG, delay_s=DELAY)

@@ -113,8 +113,8 @@ HOSTILE = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
                     st.sampled_from([0.0, 1e-300, 1e300, -1e300, 3.2, -3.2, 49.0]))
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow,
-                                                                  HealthCheck.function_scoped_fixture])
+@settings(max_examples=300, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(q=hnp.arrays(np.float64, st.integers(0, 8), elements=HOSTILE),
        qd=hnp.arrays(np.float64, st.integers(0, 8), elements=HOSTILE),
        t=st.one_of(st.floats(-1e9, 1e9), st.sampled_from([np.nan, np.inf])))

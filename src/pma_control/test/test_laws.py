@@ -8,7 +8,7 @@ import yaml
 
 from pma_control.laws import (FuzzyFactors, FuzzyTuner, LagCompensator, ctc_torque,
                               derive_fuzzy_factors, design_gains, fuzzy_torque, loop_margins,
-                              paper_gains, worst_phase_margin)
+                              modal_real_part, paper_gains, worst_phase_margin)
 
 CONFIG = __file__.rsplit("/test/", 1)[0] + "/config/controller.yaml"
 
@@ -145,3 +145,33 @@ def test_lag_compensator_repeats_on_equal_time_and_restarts_after_a_gap():
     assert LagCompensator(0.0, 0.0).apply(0.0, np.array([4.0]))[0] == 4.0
     with pytest.raises(ValueError):
         LagCompensator(0.03, 0.0)
+
+
+def _gravity_modes(model):
+    """Eigenvalues of M^-1 dG/dq at home and at the corners of the paper's motion (1/s^2)."""
+    modes = []
+    a = math.radians(10)
+    for q0 in (np.zeros(6), np.array([0, a, a, 0, a, a]), np.array([0, -a, a, 0, -a, -a])):
+        jac = np.column_stack([(model.gravity(q0 + 1e-6 * e) - model.gravity(q0 - 1e-6 * e))
+                               / 2e-6 for e in np.eye(6)])
+        modes.extend(np.linalg.eigvals(np.linalg.solve(model.mass_matrix(q0), jac)).real)
+    return modes
+
+
+def test_modal_analysis_matches_the_documented_design(model, defaults):
+    modes = _gravity_modes(model)
+    assert min(modes) < -500                 # the light mode's anti-stiffness that forces it
+    kp, kd = defaults["kp"][0], defaults["kd"][0]
+    comp = (defaults["lag_compensation"]["valve_lag_s"], defaults["lag_compensation"]["filter_s"])
+    for lag in (0.015, 0.02, 0.03, 0.04):    # a misidentified valve lag too
+        for a in (0.7, 1.3):                 # the fuzzy gain range
+            for b in (0.7, 1.3):
+                assert max(modal_real_part(kp * a, kd * b, k, lag, 0.006, comp)
+                           for k in modes) < 0, (lag, a, b)
+    # without the compensation the defaults, a zeta-rule design for the raw lag (120/26) and the
+    # paper's gains are unstable; only heavily damped, slow gains (300/80) survive, barely
+    for p, d in ((kp, kd), (120.0, 26.0), (3750.0, 35.0), (1350.0, 15.0)):
+        assert max(modal_real_part(p, d, k, 0.03, 0.006) for k in modes) > 0
+    assert -3.0 < max(modal_real_part(300.0, 80.0, k, 0.03, 0.006) for k in modes) < 0
+    # and with no lag the plain loop is stable
+    assert max(modal_real_part(kp, kd, k, 0.0, 0.0) for k in modes) < 0
