@@ -97,7 +97,15 @@ planner:
             if os.path.exists(log) and os.path.getsize(log) > 0:
                 break
             time.sleep(0.2)
-        time.sleep(1.5)   # the twin runs in real time
+        # The twin runs in real time: wait until its states reach a completed chunk of the bag
+        # (the recorder closes one each flush_period_s), not for a fixed time.
+        while time.monotonic() < deadline and not runner.finished:
+            try:
+                if read_topics(out).get("/twin/joint_states"):
+                    break
+            except Exception:  # no metadata.yaml yet
+                pass
+            time.sleep(0.3)
         assert all(runner.alive().values()), runner.alive()
     finally:
         code = runner.stop()
