@@ -11,6 +11,12 @@ controller:
     # compensation leaves (laws.design_gains; derivation and checks in laws.py).
     kp: [800.0, 800.0, 800.0, 800.0, 800.0, 800.0]
     kd: [68.0, 68.0, 68.0, 68.0, 68.0, 68.0]
+    # Integral action (beyond the paper, both laws): ki = kp * wi, wi = 12.5 rad/s. On the
+    # rigid model behind the valve lag with 15 % weaker muscles it stays stable up to about
+    # 12000 and diverges at 20000 (test_closed_loop.py); 10000 keeps that margin. It removes the
+    # torque error of a plant heavier and weaker than the model; 0 gives the paper's PD laws.
+    ki: [10000.0, 10000.0, 10000.0, 10000.0, 10000.0, 10000.0]
+    integral_limit: 0.02          # rad s: anti-windup bound per joint
     fuzzy:
       # laws.derive_fuzzy_factors(kp, kd): ke = 6 / 1 deg, kec = ke / sqrt(kp),
       # sp = 0.3 kp / 3, sd = 0.3 kd / 3 (the fuzzy outputs move the gains by at most 30 %).

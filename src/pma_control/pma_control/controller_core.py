@@ -39,18 +39,27 @@ class ControllerConfig:
     valve_lag_s: float         # valve lag the pressures' lead filter cancels (0: none)
     lag_filter_s: float        # the lag it leaves instead
     allocation_solver: str = "active_set"
+    # Integral action (beyond the paper): ki (6,) 1/s^3 on the integral of e, clamped to
+    # +-integral_limit (rad s), frozen while the allocation saturates (anti-windup). It removes
+    # what the model gets wrong at steady state: the benchmark plant's heavier links and weaker
+    # muscles are a constant torque error a PD law can only answer with a constant error.
+    ki: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    integral_limit: float = 0.02
 
     def validated(self) -> "ControllerConfig":
         if self.law not in LAWS:
             raise ValueError(f"law {self.law!r}: must be one of {LAWS}")
-        arrays = {"kp": self.kp, "kd": self.kd, "factors.ke": self.factors.ke,
+        arrays = {"kp": self.kp, "kd": self.kd, "ki": self.ki, "factors.ke": self.factors.ke,
                   "factors.kec": self.factors.kec, "factors.sp": self.factors.sp,
                   "factors.sd": self.factors.sd}
         for name, value in arrays.items():
             arr = np.asarray(value, dtype=float)
             if arr.shape != (6,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
                 raise ValueError(f"{name} must be 6 finite values >= 0, got {value!r}")
+        if not (math.isfinite(self.integral_limit) and self.integral_limit >= 0):
+            raise ValueError(f"integral_limit must be finite and >= 0, got {self.integral_limit}")
         return replace(self, kp=np.asarray(self.kp, float), kd=np.asarray(self.kd, float),
+                       ki=np.asarray(self.ki, float),
                        factors=FuzzyFactors(*(np.asarray(v, float) for v in (
                            self.factors.ke, self.factors.kec, self.factors.sp, self.factors.sd))))
 
@@ -93,6 +102,7 @@ class ControllerCore:
         self.holds = Counter()                  # steps that held the last safe command
         self.stats = Counter()                  # steps, saturated steps per hinge, holds
         self.last_safe: Optional[Command] = None
+        self.reset_integral()
         self.configure(config)
 
     # --------------------------------------------------------------------------- configuration
@@ -117,6 +127,12 @@ class ControllerCore:
         self.reference = trajectory
         self._start = start_time
         self.compensator.reset()
+        self.reset_integral()
+
+    def reset_integral(self) -> None:
+        self.integral = np.zeros(6)
+        self._t_prev: Optional[float] = None
+        self._saturated_last = False
 
     @property
     def has_reference(self) -> bool:
@@ -161,9 +177,16 @@ class ControllerCore:
             kp, kd, _, _ = self.tuner.gains(e, e_dot, cfg.kp, cfg.kd)
         else:
             kp, kd = cfg.kp, cfg.kd
+        # Integral of e over the step just ended (held at its bound, frozen while saturated).
+        dt = 0.0 if self._t_prev is None else min(max(t - self._t_prev, 0.0), 0.05)
+        self._t_prev = t
+        if dt > 0.0 and not self._saturated_last:
+            lim = cfg.integral_limit
+            self.integral = np.clip(self.integral + e * dt, -lim, lim)
         mass = self._crba(self._pin_model, self._pin_data, q)
         bias = self._nle(self._pin_model, self._pin_data, q, qd)
-        torque = mass @ (qdd_d + kd * e_dot + kp * e) + bias          # Eq. 20 / Eq. 25
+        # Eq. 20 / Eq. 25, plus the integral term (zero with ki = 0: the paper's laws)
+        torque = mass @ (qdd_d + kd * e_dot + kp * e + cfg.ki * self.integral) + bias
         if not np.isfinite(torque).all():
             return self.hold(t, "non_finite_torque")
         state = self.muscles.evaluate(q)
@@ -174,6 +197,7 @@ class ControllerCore:
         pressures = self._clamp(pressures)
         self.stats["steps"] += 1
         sat1, sat2 = alloc.saturated
+        self._saturated_last = bool(sat1 or sat2)
         if sat1:
             self.stats["saturated_hinge1"] += 1
         if sat2:

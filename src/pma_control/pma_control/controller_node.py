@@ -39,7 +39,7 @@ from .reference import TrajectoryError, trajectory_from_points
 
 PACKAGE = "pma_control"
 CONFIG = "controller.yaml"
-_GAINS = ("kp", "kd", "fuzzy.ke", "fuzzy.kec", "fuzzy.sp", "fuzzy.sd")
+_GAINS = ("kp", "kd", "ki", "fuzzy.ke", "fuzzy.kec", "fuzzy.sp", "fuzzy.sd")
 
 PARAMS = [
     ParamSpec("law", "Control law: ctc (computed torque, Eq. 20) or fuzzy (fuzzy torque, "
@@ -52,6 +52,10 @@ PARAMS = [
     ParamSpec("kp", "Proportional gain per joint (1/s^2), e = q_d - q; the paper's negative "
               "Eq. 21-22 gains are their magnitudes here", range=(0.0, 1e5)),
     ParamSpec("kd", "Derivative gain per joint (1/s)", range=(0.0, 1e4)),
+    ParamSpec("ki", "Integral gain per joint (1/s^3) on the integral of e (beyond the paper; "
+              "0: the paper's PD laws)", range=(0.0, 1e6)),
+    ParamSpec("integral_limit", "Anti-windup bound of the integral of e per joint (rad s)",
+              range=(0.0, 10.0)),
     ParamSpec("fuzzy.ke", "Quantization factor per joint: error (rad) -> E (1/rad)",
               range=(0.0, 1e6)),
     ParamSpec("fuzzy.kec", "Quantization factor per joint: error rate (rad/s) -> EC (s/rad)",
@@ -138,11 +142,12 @@ class ControllerNode(Node):
                                  f"got {len(p[name])}")
         return ControllerConfig(
             law=p["law"], kp=np.array(p["kp"], float), kd=np.array(p["kd"], float),
-            factors=FuzzyFactors(*(np.array(p[n], float) for n in _GAINS[2:])),
+            factors=FuzzyFactors(*(np.array(p[n], float) for n in _GAINS[3:])),
             pretension_n=float(p["pretension_n"]),
             valve_lag_s=float(p["lag_compensation.valve_lag_s"]),
             lag_filter_s=float(p["lag_compensation.filter_s"]),
-            allocation_solver=p["allocation_solver"])
+            allocation_solver=p["allocation_solver"],
+            ki=np.array(p["ki"], float), integral_limit=float(p["integral_limit"]))
 
     def _on_set_parameters(self, params):
         result = make_param_validator(PARAMS)(params)

@@ -112,3 +112,54 @@ def test_full_controller_drives_the_muscles_behind_lagging_valves(model, traject
     assert np.all(tracking_error(trajectory, ts, qs, 1.0) < 1.0 * DEG)
     pressures = np.array([c.pressures for c in commands])
     assert np.all(pressures >= 0) and np.all(pressures <= model.p_max)
+
+
+@pytest.fixture(scope="module")
+def default_ki():
+    with open(CONFIG, encoding="utf-8") as f:
+        p = yaml.safe_load(f)["controller"]["ros__parameters"]
+    return np.array(p["ki"]), p["integral_limit"]
+
+
+def test_integral_action_removes_the_error_of_weaker_muscles(model, defaults, default_ki):
+    """Muscles 15 % weaker than the model behind the valve lag: the PD laws leave a steady
+    error at a held pose; the default integral action removes it (and stays stable)."""
+    kp, kd, ta, tf = defaults
+    ki, limit = default_ki
+    hold = np.array([0.0, 0.1, -0.1, 0.0, 0.1, 0.05])
+    traj = paper_trajectory().from_arrays([0.0, 1.0], [hold, hold])
+
+    def muscles(q, pressures):
+        return 0.85 * model.muscle_torque(q, model.muscle_force(pressures, q))
+
+    errors = {}
+    for name, gain in (("pd", np.zeros(6)), ("pid", ki)):
+        core = ControllerCore(model, ControllerConfig("ctc", kp, kd, derive_fuzzy_factors(kp, kd),
+                                                      0.0, ta, tf, ki=gain, integral_limit=limit))
+        core.set_reference(traj, 0.0)
+        first = core.step(0.0, np.zeros(6), np.zeros(6)).pressures
+        ts, qs, _, diverged = simulate(model, lambda t, q, qd: core.step(t, q, qd).pressures,
+                                       3.0, actuate=muscles, start=first, lag_s=LAG,
+                                       delay_s=DELAY)
+        assert not diverged, name
+        errors[name] = np.abs(qs[ts >= 2.5] - hold).max(axis=0)
+    assert errors["pd"].max() > 0.1 * DEG, errors          # the mismatch is felt without it
+    assert np.all(errors["pid"] < 0.2 * errors["pd"] + 0.01 * DEG), errors
+
+
+def test_integral_gain_has_a_stability_margin(model, defaults, default_ki):
+    """1.2 times the default integral gain still holds the weaker-muscle case without diverging."""
+    kp, kd, ta, tf = defaults
+    ki, limit = default_ki
+    hold = np.array([0.0, 0.1, -0.1, 0.0, 0.1, 0.05])
+    traj = paper_trajectory().from_arrays([0.0, 1.0], [hold, hold])
+    core = ControllerCore(model, ControllerConfig("ctc", kp, kd, derive_fuzzy_factors(kp, kd),
+                                                  0.0, ta, tf, ki=1.2 * ki,
+                                                  integral_limit=limit))
+    core.set_reference(traj, 0.0)
+    first = core.step(0.0, np.zeros(6), np.zeros(6)).pressures
+    _, _, _, diverged = simulate(
+        model, lambda t, q, qd: core.step(t, q, qd).pressures, 3.0,
+        actuate=lambda q, p: 0.85 * model.muscle_torque(q, model.muscle_force(p, q)),
+        start=first, lag_s=LAG, delay_s=DELAY)
+    assert not diverged
