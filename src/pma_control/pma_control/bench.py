@@ -13,25 +13,17 @@
 """
 
 import math
-import os
 import time
 
 import numpy as np
 import yaml
 
+from pma_description.paths import package_file
+
 
 def _defaults() -> dict:
     """The node's defaults (config/controller.yaml, installed or in the source tree)."""
-    path = None
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = os.path.join(get_package_share_directory("pma_control"), "config",
-                            "controller.yaml")
-    except Exception:  # not installed: the source tree
-        pass
-    if not path or not os.path.isfile(path):
-        path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                            "config", "controller.yaml")
+    path = package_file("pma_control", "config", "controller.yaml")
     with open(path, encoding="utf-8") as f:
         return yaml.safe_load(f)["controller"]["ros__parameters"]
 

@@ -13,6 +13,7 @@ import numpy as np
 import yaml
 
 from .muscle_force import TonduLopez
+from .paths import package_file
 
 JOINT_NAMES: Tuple[str, ...] = (
     "scapula_x", "scapula_y", "scapula_z", "humerus_x", "humerus_y", "humerus_z")
@@ -25,16 +26,7 @@ class ParameterError(ValueError):
 
 def default_params_path() -> str:
     """The installed shoulder.yaml (share/pma_description/config), else the source tree's."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = os.path.join(get_package_share_directory("pma_description"), "config",
-                            "shoulder.yaml")
-        if os.path.isfile(path):
-            return path
-    except Exception:  # not installed through colcon: fall back to the source tree
-        pass
-    return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "config",
-                        "shoulder.yaml")
+    return package_file("pma_description", "config", "shoulder.yaml")
 
 
 @dataclass(frozen=True)

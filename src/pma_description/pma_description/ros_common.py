@@ -27,6 +27,8 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from .paths import package_file
+
 # ---------------------------------------------------------------------------------------- QoS
 #: Joint states, IMU, pressures, commands: reliable so lockstep never loses a step.
 STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
@@ -60,18 +62,11 @@ class ParamSpec:
 
 def config_path(package: str, filename: str) -> str:
     """An installed config file (share/<package>/config/<filename>), else the source tree's."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = os.path.join(get_package_share_directory(package), "config", filename)
-        if os.path.isfile(path):
-            return path
-    except Exception:  # package not installed: running from the source tree
-        pass
-    here = os.path.dirname(os.path.abspath(__file__))
-    src = os.path.join(os.path.dirname(os.path.dirname(here)), package, "config", filename)
-    if os.path.isfile(src):
-        return src
-    raise FileNotFoundError(f"config file {filename!r} of package {package!r} not found")
+    path = package_file(package, "config", filename)
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"config file {filename!r} of package {package!r} not found: "
+                                f"{path}")
+    return path
 
 
 def load_defaults(package: str, filename: str, node_name: str) -> dict:

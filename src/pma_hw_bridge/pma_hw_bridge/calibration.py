@@ -19,6 +19,8 @@ from typing import Dict, Optional, Sequence, Tuple
 import numpy as np
 import yaml
 
+from pma_description.paths import package_file
+
 
 class CalibrationError(ValueError):
     """A calibration file is missing, malformed or inconsistent; the text names the key."""
@@ -62,16 +64,7 @@ _MODBUS = {"output_counts_per_volt": 1000.0, "input_counts_per_volt": 1000.0, "s
 
 def default_calibration_path() -> str:
     """config/valves_vppm.yaml of this package (installed share/ first, else the source tree)."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = os.path.join(get_package_share_directory("pma_hw_bridge"), "config",
-                            "valves_vppm.yaml")
-        if os.path.isfile(path):
-            return path
-    except Exception:  # not installed through colcon: use the source tree
-        pass
-    return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "config",
-                        "valves_vppm.yaml")
+    return package_file("pma_hw_bridge", "config", "valves_vppm.yaml")
 
 
 class Calibration:

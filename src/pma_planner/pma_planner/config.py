@@ -1,11 +1,12 @@
 """The planner's settings: one table of names, descriptions and ranges (the node turns it into
 ParamSpecs, the CLI into options), defaults only in config/planner.yaml."""
 
-import os
 from dataclasses import dataclass, fields, replace
 from typing import Optional, Sequence, Tuple
 
 import yaml
+
+from pma_description.paths import package_file
 
 NODE_NAME = "planner"
 CONFIG_FILE = "planner.yaml"
@@ -117,15 +118,7 @@ def check_setting(s: Setting, value) -> None:
 
 def config_path() -> str:
     """The installed config/planner.yaml (share/pma_planner), else the source tree's."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = os.path.join(get_package_share_directory("pma_planner"), "config", CONFIG_FILE)
-        if os.path.isfile(path):
-            return path
-    except Exception:  # not installed through colcon: the source tree
-        pass
-    return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "config",
-                        CONFIG_FILE)
+    return package_file("pma_planner", "config", CONFIG_FILE)
 
 
 def load_config(path: str = None, **overrides) -> PlanConfig:

@@ -18,21 +18,14 @@ import time
 
 import numpy as np
 
+from pma_description.paths import package_file
+
 CONTROL_STEPS = 2          # physics steps per 2 ms control period at 1 kHz
 
 
 def _benchmark_plant_path() -> str:
     """pma_bringup's benchmark plant (installed, else the source tree)."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = os.path.join(get_package_share_directory("pma_bringup"), "config",
-                            "plant_benchmark.yaml")
-        if os.path.isfile(path):
-            return path
-    except Exception:  # not installed: the source tree
-        pass
-    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    return os.path.join(os.path.dirname(here), "pma_bringup", "config", "plant_benchmark.yaml")
+    return package_file("pma_bringup", "config", "plant_benchmark.yaml")
 
 
 def _hold_pressures(params):

@@ -15,6 +15,8 @@ from typing import Optional, Tuple
 
 import yaml
 
+from pma_description.paths import package_file
+
 
 class PlantFileError(ValueError):
     """A plant file is missing, malformed, or has an unknown or out-of-range key."""
@@ -127,13 +129,4 @@ def load_plant(path: str) -> PlantConfig:
 
 def default_plant_path() -> str:
     """pma_sim's config/plant_nominal.yaml, installed or in the source tree."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = os.path.join(get_package_share_directory("pma_sim"), "config",
-                            "plant_nominal.yaml")
-        if os.path.isfile(path):
-            return path
-    except Exception:  # not installed through colcon: fall back to the source tree
-        pass
-    return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "config",
-                        "plant_nominal.yaml")
+    return package_file("pma_sim", "config", "plant_nominal.yaml")

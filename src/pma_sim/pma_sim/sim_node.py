@@ -215,6 +215,11 @@ class MujocoSim(Node):
             n = min(n, max(0, (self.max_time_ns - self.plant.time_ns) // self.plant.dt_ns))
         if n > 0:
             self.plant.step(None, n)
+            if self.counts["applied"] == 0:
+                # Until a controller commands the valves the arm rests at home, as on the rig's
+                # stops: a shoulder left to its pretension pressures falls (its home pose is
+                # unstable), and a controller that starts late would find it far off.
+                self.plant.set_state(np.zeros(len(JOINT_NAMES)))
 
     def _realtime_tick(self) -> None:
         if self._finishing():
