@@ -225,6 +225,50 @@ def evaluate(bag: str, model: ShoulderModel, lead_in_s: float) -> (dict, dict):
     return metrics, series
 
 
+def analysis_notes(model: ShoulderModel, plant, runs: List[dict]) -> List[str]:
+    """What bounds the joint errors on this plant: the valve lag caps the loop's bandwidth, so a
+    torque the model does not know (Coulomb friction, the plant's heavier links and weaker
+    muscles) leaves an error of about d / (M_jj kp_j) on a joint of inertia M_jj."""
+    import yaml as _yaml
+    from pma_description.paths import package_file
+    with open(package_file("pma_control", "config", "controller.yaml"), encoding="utf-8") as f:
+        ctl = _yaml.safe_load(f)["controller"]["ros__parameters"]
+    kp = np.asarray(ctl["kp"], dtype=float)
+    m_diag = np.diag(model.mass_matrix(np.zeros(6)))
+    fc = float(plant.joint_coulomb_friction)
+    floor = np.rad2deg(fc / (m_diag * kp))
+    notes = [
+        "The paper's gains (Kp = 3750, Kd = 35) diverge behind the benchmark plant's 30 ms + 5 ms "
+        "valves (pma_control test_closed_loop.py). Both controllers here cancel the valves' lag "
+        "with a lead filter on the pressure commands, run Kp = %g, Kd = %g (the largest "
+        "bandwidth with 30 deg phase margin behind what the filter leaves) and add integral "
+        "action (ki = %g) against the plant's heavier links and weaker muscles."
+        % (kp[0], ctl["kd"][0], ctl["ki"][0]),
+        "Scale of the error Coulomb friction alone (%g N m on every joint axis) leaves at that "
+        "bandwidth without integral action, F_c / (M_jj Kp), at home: " % fc + ", ".join(
+            f"{n} {v:.2f} deg" for n, v in zip(model.joint_names, floor))
+        + ". The x joints (twist of the scapula and of the humerus about the arm) have inertias "
+        "of %.4f and %.5f kg m^2, several times below the y and z joints', so the same friction "
+        "and the same unmodelled gravity cost them several times the error. The integral "
+        "action removes the steady part, not the part that flips at every velocity reversal; "
+        "the paper's 0.109 deg (scapula x) and 0.390 deg (humerus x) were simulated without "
+        "friction or valve dynamics." % (m_diag[0], m_diag[3]),
+    ]
+    by = {(r["scenario"], r["controller"]): r for r in runs}
+    if ("joint_sine", "ctc") in by and ("joint_sine", "fuzzy") in by:
+        a = by[("joint_sine", "ctc")]["joint_rms_error_deg"]
+        b = by[("joint_sine", "fuzzy")]["joint_rms_error_deg"]
+        better = [n for n in a if b[n] < a[n]]
+        notes.append(
+            "Fuzzy against computed torque on the joint sines (RMS): fuzzy is lower on "
+            f"{len(better)} of 6 joints ({', '.join(better) or 'none'}). The fuzzy tuning moves "
+            "Kp and Kd by at most 30 % (more would break the phase margin the valve lag leaves), "
+            "so on this plant it refines computed torque rather than beating it by the paper's "
+            "margins; the paper's computed torque had no lag compensation and no integral "
+            "action, which is where its larger errors came from.")
+    return notes
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     args = _parser().parse_args(argv)
     try:
@@ -243,7 +287,7 @@ def _main(args) -> int:
     plant = os.path.abspath(args.plant or os.path.join(_share("pma_bringup"), "config",
                                                        "plant_benchmark.yaml"))
     try:
-        load_plant(plant)
+        plant_cfg = load_plant(plant)
     except (OSError, ValueError) as exc:
         raise ExperimentError(f"plant file: {exc}") from None
     scenarios = SCENARIOS if args.scenario == "all" else (args.scenario,)
@@ -287,7 +331,7 @@ def _main(args) -> int:
     results = {"runs": runs, "wall_time_s": time.monotonic() - started}
     with open(os.path.join(out, "results.json"), "w", encoding="utf-8") as f:
         json.dump(results, f, indent=2)
-    report = write_report(out, results, notes=[])
+    report = write_report(out, results, notes=analysis_notes(model, plant_cfg, runs))
     print()
     print(markdown_table(["run", "figure", "this stack", "paper", "at least as good"],
                          comparison_rows(runs)))
