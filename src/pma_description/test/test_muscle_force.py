@@ -35,6 +35,8 @@ def test_force_is_linear_in_pressure_and_falls_with_contraction():
 def test_pull_only_and_inverse_round_trip():
     fm = TonduLopez(radius_m=0.005, a=11.3, b=0.84, k=3.47)
     assert fm.force(8e5, 0.3) == 0.0
+    # far past the zero-force contraction the model must not pull again (parabola branch)
+    assert np.all(fm.force(8e5, np.linspace(0.21, 1.0, 50)) == 0.0)
     eps = np.array([0.0, 0.05, 0.1, 0.15])
     p = np.array([1e5, 3e5, 5e5, 7e5])
     f = fm.force(p, eps)
