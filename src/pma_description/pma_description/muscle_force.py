@@ -45,9 +45,10 @@ class TonduLopez:
 
     def shape(self, eps):
         """Force per unit pressure, N/Pa, at contraction eps (>= 0: the muscle only pulls)."""
-        # Past the zero-force contraction the parabola would rise again: hold it at zero there.
-        eps = np.minimum(np.asarray(eps, dtype=float), self.zero_force_contraction())
-        return self.area_m2 * np.maximum(self.a * (1.0 - self.k * eps) ** 2 - self.b, 0.0)
+        # Past the zero-force contraction the parabola would rise again: zero there.
+        eps = np.asarray(eps, dtype=float)
+        bracket = np.maximum(self.a * (1.0 - self.k * eps) ** 2 - self.b, 0.0)
+        return self.area_m2 * np.where(eps < self.zero_force_contraction(), bracket, 0.0)
 
     def zero_force_contraction(self):
         """Contraction ratio at which the muscle gives no force at any pressure."""
