@@ -209,17 +209,23 @@ def evaluate(bag: str, model: ShoulderModel, lead_in_s: float) -> (dict, dict):
     if len(s.t_cmd) == 0:
         raise ExperimentError(f"{bag}: no pressure commands recorded")
     t0 = float(s.t_cmd[0])          # lockstep: the controller's first step starts the reference
-    keep = (s.t_truth >= t0) & (s.t_truth <= t0 + traj.duration)
+    # Ground-truth joints and end point are published with the same stamp each step: pair them
+    # by stamp, so a sample missing from the bag is skipped, never paired with another time.
+    end_by_stamp = {round(tt * 1e9): p for tt, p in zip(s.t_end, s.p_end)}
+    keep = [i for i, tt in enumerate(s.t_truth)
+            if t0 <= tt <= t0 + traj.duration and round(tt * 1e9) in end_by_stamp]
     t = s.t_truth[keep] - t0
     q_act = s.q_truth[keep]
     q_ref = np.array([traj.sample(tt)[0] for tt in t])
-    # End point: the simulator's ground truth at the same stamps against the reference's FK.
-    idx = np.searchsorted(s.t_end, s.t_truth[keep])
-    idx = np.clip(idx, 0, len(s.t_end) - 1)
-    p_act = s.p_end[idx]
+    p_act = np.array([end_by_stamp[round(tt * 1e9)] for tt in s.t_truth[keep]])
     p_ref = model.end_points(q_ref)
+    # Samples the run should have (one per control step) that the bag does not hold.
+    steps = np.diff(np.unique(np.round(s.t_truth * 1e9)))
+    period = float(np.median(steps)) * 1e-9 if steps.size else 0.0
+    expected = int(round(traj.duration / period)) + 1 if period > 0 else len(keep)
     metrics = run_metrics(names, t, q_act, q_ref, p_act, p_ref, lead_in_s, s.pressures,
                           model.p_max)
+    metrics["samples_missing"] = max(0, expected - len(keep))
     series = {"t": t, "q_act": q_act, "q_ref": q_ref, "p_act": p_act, "p_ref": p_ref,
               "lead_in_s": lead_in_s}
     return metrics, series

@@ -31,7 +31,8 @@ from pma_description import JOINT_NAMES, ParameterError, ShoulderModel
 from pma_description.ros_common import (LATCHED_QOS, MessageError, ParamSpec, ThrottledLogger,
                                         check_param, declare_parameters, diagnostic,
                                         diagnostic_array, joint_state_msg, main_for,
-                                        make_param_validator, named_values, state_qos)
+                                        make_param_validator, named_values, state_pub_qos,
+                                        state_qos)
 
 from .controller_core import LAWS, ControllerConfig, ControllerCore
 from .laws import FuzzyFactors
@@ -111,9 +112,10 @@ class ControllerNode(Node):
         self.muscle_names = list(self.model.muscle_names)
 
         qos = state_qos(bool(p["best_effort_qos"]))
-        self.pub_torque = self.create_publisher(JointState, "joint_torque_command", qos)
-        self.pub_tension = self.create_publisher(JointState, "pma/tension_command", qos)
-        self.pub_pressure = self.create_publisher(JointState, "pma/pressure_command", qos)
+        pub_qos = state_pub_qos(bool(p["best_effort_qos"]))
+        self.pub_torque = self.create_publisher(JointState, "joint_torque_command", pub_qos)
+        self.pub_tension = self.create_publisher(JointState, "pma/tension_command", pub_qos)
+        self.pub_pressure = self.create_publisher(JointState, "pma/pressure_command", pub_qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(JointState, "joint_states", self._on_joint_state, qos)
         self.create_subscription(JointTrajectory, "reference_trajectory", self._on_reference,

@@ -48,6 +48,17 @@ def state_qos(best_effort: bool) -> QoSProfile:
     return BEST_EFFORT_QOS if best_effort else STATE_QOS
 
 
+def state_pub_qos(best_effort: bool) -> QoSProfile:
+    """Publishers of the state topics: the same QoS with a deeper history. A reliable writer
+    drops what a reader has not acknowledged beyond its depth, so a recorder that stalls for a
+    moment (closing a bag file) must not cost samples: 200 is 0.4 s at 500 Hz. Readers keep a
+    short queue (STATE_QOS) so that a controller never works through a stale backlog."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+                      reliability=(ReliabilityPolicy.BEST_EFFORT if best_effort
+                                   else ReliabilityPolicy.RELIABLE),
+                      durability=DurabilityPolicy.VOLATILE)
+
+
 # ---------------------------------------------------------------------------------- parameters
 @dataclass(frozen=True)
 class ParamSpec:

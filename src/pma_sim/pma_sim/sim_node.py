@@ -25,7 +25,8 @@ from pma_description import JOINT_NAMES, ParameterError, load_params
 from pma_description.ros_common import (MessageError, ParamSpec, ThrottledLogger,
                                         declare_parameters, diagnostic, diagnostic_array,
                                         main_for, make_param_validator,
-                                        named_values, state_qos, STATE_QOS)
+                                        named_values, state_pub_qos, state_qos,
+                                        STATE_QOS)
 
 from .imu import SEGMENTS
 from .lockstep import FINISHED, RUNNING, WAITING, Lockstep, RealTimePacer
@@ -127,6 +128,7 @@ class MujocoSim(Node):
         self._busy_cpu = 0.0                        # ... and CPU s (the rest is waiting)
 
         qos = state_qos(get("best_effort_qos"))
+        sub_qos, qos = qos, state_pub_qos(get("best_effort_qos"))
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", STATE_QOS)
         self.pub_imu = {s: self.create_publisher(Imu, f"imu/{s}", qos) for s in SEGMENTS}
         self.pub_joints = self.create_publisher(JointState, "joint_states", qos)
@@ -135,7 +137,7 @@ class MujocoSim(Node):
         self.pub_gt_end = self.create_publisher(PointStamped, "sim/ground_truth/end_point", qos)
         self.pub_markers = self.create_publisher(MarkerArray, "pma/markers", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(JointState, "pma/pressure_command", self._on_command, qos)
+        self.create_subscription(JointState, "pma/pressure_command", self._on_command, sub_qos)
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0 / get("diagnostics_rate_hz"), self._publish_diagnostics,
