@@ -27,7 +27,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from pma_description.ros_common import (ParamSpec, declare_parameters, diagnostic,
-                                        diagnostic_array)
+                                        diagnostic_array, make_executor)
 
 from . import bag
 from .topics import TopicRequest, parse_topic_entry
@@ -266,12 +266,13 @@ def main(args=None) -> int:
                 InvalidTopicNameException) as exc:
             print(f"recorder: error: {exc}", file=sys.stderr, flush=True)
             return 2
-        executor = rclpy.executors.SingleThreadedExecutor()
+        executor = make_executor()     # EventsExecutor: a fraction of the CPU per message
         executor.add_node(node)
         while not stop["flag"] and not node.done:
             executor.spin_once(timeout_sec=0.05)
-        # Take what DDS has already delivered (the other nodes stop at the same time).
-        deadline = time.monotonic() + 0.5
+        # Take what DDS has already delivered (the other nodes stop at the same time), including
+        # a backlog a loaded machine left in the subscription queues.
+        deadline = time.monotonic() + 2.0
         while not node.done and time.monotonic() < deadline \
                 and time.monotonic() - node.last_receive < 0.1:
             executor.spin_once(timeout_sec=0.02)
