@@ -113,8 +113,10 @@ def test_realtime_follows_the_wall_clock_and_survives_bad_commands(ros, tmp_path
         assert rate + dropped / wall > 0.85, f"simulated s per wall s: {rate}, dropped {dropped}"
         assert rate > 0.5
         js = h.arrivals["joint_states"]
-        hz = (len(js) - 1) / (js[-1] - js[0])
-        assert 0.5 * 200 < hz < 1.1 * 200, f"joint_states at {hz} Hz"   # the IMU rate
+        # One joint state per IMU sample of simulated time (the IMU rate); per wall second that
+        # is the IMU rate times the real-time rate the loaded machine allowed.
+        hz = (len(js) - 1) / (js[-1] - js[0]) / rate
+        assert 0.5 * 200 < hz < 1.1 * 200, f"joint_states at {hz} Hz of simulated time"
 
         lsb = 250.0                                 # the benchmark plant's resolution
         good = np.linspace(1e5, 3e5, 10)
