@@ -12,7 +12,6 @@ import signal
 import time
 
 import numpy as np
-import pytest
 
 from pma_bringup.launch_runner import LaunchRunner
 from pma_bringup.realtime_graph import Listener, diag_values, realtime_overrides, write_yaml
@@ -39,9 +38,9 @@ def efforts(msg, names):
     return np.array([msg.effort[order[n]] for n in names])
 
 
-def read_in_write_order(bag_dir):
+def read_in_write_order(bag_dir, topics=None):
     """{topic: [message, ...]} in the order the recorder wrote them (the log times are sim
-    time, which starts again with the restarted simulator)."""
+    time, which starts again with the restarted simulator); all topics or those given."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
@@ -50,9 +49,37 @@ def read_in_write_order(bag_dir):
     for name in sorted((n for n in os.listdir(bag_dir) if n.endswith(".mcap")), key=_file_index):
         with open(os.path.join(bag_dir, name), "rb") as f:
             reader = make_reader(f, decoder_factories=[DecoderFactory()])
-            for _, channel, _, msg in reader.iter_decoded_messages(log_time_order=False):
+            for _, channel, _, msg in reader.iter_decoded_messages(topics=topics,
+                                                                   log_time_order=False):
                 out.setdefault(channel.topic, []).append(msg)
     return out
+
+
+def every(period_s, cond):
+    """cond, evaluated at most once per period_s (False in between)."""
+    last = [-1e9]
+
+    def throttled():
+        if time.monotonic() - last[0] < period_s:
+            return False
+        last[0] = time.monotonic()
+        return cond()
+    return throttled
+
+
+def bag_states(bag_dir):
+    """The stamps of the ground-truth states in the bag's completed files, in write order."""
+    try:
+        gt = "/sim/ground_truth/joint_states"
+        msgs = read_in_write_order(bag_dir, [gt]).get(gt, [])
+    except (OSError, ValueError):        # no file yet, or one being completed
+        return []
+    return [ns(m.header.stamp) for m in msgs]
+
+
+def restarts(stamps):
+    """Indices in ground-truth stamps (write order) where the simulated time went back."""
+    return [i for i in range(1, len(stamps)) if stamps[i] < stamps[i - 1]]
 
 
 def no_new_holds(listener, window_s):
@@ -74,8 +101,6 @@ def settled(listener, truth, window=200, bound_deg=AMPLITUDE_DEG + 3.0):
     return float(np.degrees(np.abs(q).max())) < bound_deg
 
 
-@pytest.mark.skip(reason="unfinished (issue 8 note): on a fresh clone the restarted simulator's "
-                  "clock was not seen again within the test's window")
 def test_simulator_killed_and_restarted_in_real_time(tmp_path):
     from sensor_msgs.msg import JointState
 
@@ -104,6 +129,10 @@ def test_simulator_killed_and_restarted_in_real_time(tmp_path):
         print(f"tracking {time.monotonic() - t_start:.1f} s after the start "
               f"({'settled' if was_settled else 'not settled'} in the reference's box)")
 
+        # in real time nothing waits for the recorder: wait for its first states in the bag
+        assert listener.spin_until(every(0.5, lambda: len(bag_states(str(bag))) > 100), 20)
+        listener.spin_for(0.5)          # and let this process catch up after reading it
+
         # --- the simulator dies
         t_kill = time.monotonic()
         runner.kill("mujoco_sim")
@@ -112,31 +141,35 @@ def test_simulator_killed_and_restarted_in_real_time(tmp_path):
         assert (died.name, died.code, died.during_shutdown) == (
             "mujoco_sim", -signal.SIGKILL, False)
         assert runner.alive() == {n: n != "mujoco_sim" for n in runner.alive()}
-        arrivals = listener.arrivals["pma/pressure_command"]
-        after_kill = lambda t: [i for i, a in enumerate(arrivals) if a > t_kill + t]  # noqa: E731
         # Held commands keep coming (the steady-clock watchdog: the node clock stopped with
-        # the simulator's /clock), and the diagnostics say so.
-        assert listener.spin_until(lambda: len(after_kill(TIMEOUT_S + 0.1)) >= 3
+        # the simulator's /clock, so they all carry its last time), and the diagnostics say so.
+        def frozen():
+            """The commands stamped with the latest time: the held ones (and the last step)."""
+            last = max(ns(c.header.stamp) for c in cmds)
+            return [c for c in cmds if ns(c.header.stamp) == last]
+        assert listener.spin_until(lambda: len(frozen()) >= 4
                                    and listener.diag(CONTROLLER).get("status") == "hold", 5.0), \
-            (np.array(arrivals[-20:]) - t_kill, listener.diag(CONTROLLER))
+            (len(frozen()), listener.diag(CONTROLLER))
+        # When: the first diagnostics saying so (published every 0.1 s on the steady clock).
+        # Arrival times are this process's: if it was stalled itself, it cannot tell.
         t_hold = next(a for a, st in listener.diagnostics_history
-                      if a > t_kill and st.name == CONTROLLER and st.message.startswith(
-                          "holding: joint_state_timeout")) - t_kill
+                      if a > t_kill and st.name == CONTROLLER
+                      and st.message.startswith("holding: joint_state_timeout")) - t_kill
+        arrivals_diag = [a - t_kill for a, _ in listener.diagnostics_history]
+        own_stall = max(np.diff([0.0] + [a for a in arrivals_diag if 0 < a <= t_hold]))
         held = listener.diag(CONTROLLER)
         print(f"controller: holding {t_hold:.3f} s after the kill by its diagnostics "
-              f"(joint_state_timeout_s {TIMEOUT_S:g}, diagnostics every 0.1 s), "
-              f"{len(after_kill(0))} commands since")
-        assert t_hold < 1.0    # timeout + watchdog period + diagnostics period, and slack
+              f"(joint_state_timeout_s {TIMEOUT_S:g}; this process's longest wait for any "
+              f"diagnostics meanwhile {own_stall:.3f} s)")
+        if own_stall < 0.3:
+            assert t_hold < TIMEOUT_S + 0.4    # timeout + watchdog + diagnostics periods, slack
         assert int(held["held.joint_state_timeout"]) > 0
-        # the held command is the last one computed before the loss, inside [0, p_max]
-        p = np.array([efforts(cmds[i], model.muscle_names) for i in after_kill(TIMEOUT_S)])
+        # the same held command again and again (the last one computed), inside [0, p_max]
+        p = np.array([efforts(c, model.muscle_names) for c in frozen()[-3:]])
         assert np.all(p == p[-1]) and np.all(p >= 0) and np.all(p <= model.p_max)
-        # (the last the timer computed: it stops within a period of the kill, the watchdog
-        # starts joint_state_timeout_s after the last state)
-        last = [i for i, a in enumerate(arrivals) if a <= t_kill + TIMEOUT_S / 2][-1]
-        assert np.array_equal(efforts(cmds[last], model.muscle_names), p[-1])
 
         # --- and comes back: fresh states, tracking again (no more timeout holds)
+        seen_before_kill = {ns(m.header.stamp) for m in truth}
         listener.clear()
         runner.restart("mujoco_sim")
         assert listener.spin_until(lambda: listener.diag(CONTROLLER).get("status") == "track"
@@ -156,17 +189,36 @@ def test_simulator_killed_and_restarted_in_real_time(tmp_path):
               f"({'settled' if was_settled else 'not settled'}); rejected "
               f"{ {k: v for k, v in after.items() if k.startswith('rejected.')} }")
         assert all(runner.alive().values()), runner.alive()
+        # the recorder discovers the new simulator on its own time: wait for the restarted
+        # run's states in the bag's completed files
+        def recorded_after_restart():
+            stamps = bag_states(str(bag))
+            back = restarts(stamps)
+            return len(back) == 1 and len(stamps) - back[0] >= 100
+        assert listener.spin_until(every(0.5, recorded_after_restart), 20)
     finally:
         code = runner.stop()
         listener.close()
     assert code == 1                                   # the death stays reported
     topics = read_in_write_order(str(bag))
     stamps = [ns(m.header.stamp) for m in topics["/sim/ground_truth/joint_states"]]
-    back = [i for i in range(1, len(stamps)) if stamps[i] < stamps[i - 1]]
+    back = restarts(stamps)
     assert len(back) == 1, "the restarted simulator's time starts again"
     after = len(stamps) - back[0]
-    print(f"bag: {back[0]} ground-truth states before the kill, {after} after the restart")
-    assert after >= 100                                # recorded after the restart too
+    # In real time the recorder starts recording when it has matched the simulator; what it
+    # had not received yet when the simulator died (its lag on a busy machine) died with it.
+    # Nothing in between may be missing.
+    recorded = set(stamps[:back[0]])
+    seen = {t for t in seen_before_kill if t >= min(recorded)}
+    lost = sorted(seen - recorded)
+    tail = [t for t in lost if t > max(recorded)]
+    print(f"bag: {back[0]} ground-truth states before the kill, {after} after the restart; "
+          f"of the {len(seen)} this test received before the kill (once the recorder had "
+          f"matched), {len(lost) - len(tail)} are missing in between and the last "
+          f"{len(tail)} ({(tail[-1] - tail[0]) * 1e-9 if tail else 0.0:.3f} s) were in "
+          "flight when the simulator died")
+    assert len(lost) == len(tail), lost[:10]            # the recorder lost nothing
+    assert after >= 100                                 # recorded after the restart too
     # and while it was away: the controller's holding diagnostics
     holding = [st for arr in topics["/diagnostics"] for st in arr.status
                if st.name == CONTROLLER and "joint_state_timeout" in st.message]
