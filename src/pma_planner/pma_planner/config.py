@@ -10,6 +10,10 @@ from pma_description.paths import package_file
 
 NODE_NAME = "planner"
 CONFIG_FILE = "planner.yaml"
+#: Most points of a planned trajectory (lead-in + duration at rate_hz). Each setting alone may be
+#: in range while their product is not: 10 h at 2 kHz would be 72 million points, gigabytes of
+#: message and minutes of planning. 100 000 is 1000 s at 100 Hz (the paper's runs: 1 400).
+MAX_POINTS = 100_000
 
 
 @dataclass(frozen=True)
@@ -84,6 +88,12 @@ class PlanConfig:
         for s in SETTINGS:
             value = getattr(self, s.name)
             check_setting(s, value)
+        length = self.effective_lead_in_s + self.duration_s
+        points = length * self.rate_hz + 1
+        if points > MAX_POINTS:
+            raise ValueError(f"lead_in_s + duration_s = {length:g} s at rate_hz "
+                             f"{self.rate_hz:g} makes {points:.0f} points, more than "
+                             f"{MAX_POINTS}: lower duration_s or rate_hz")
         return self
 
     @property
