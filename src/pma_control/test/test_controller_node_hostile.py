@@ -159,3 +159,48 @@ def test_a_clock_that_starts_again_does_not_freeze_the_commands(node):
         assert np.ptp(p, axis=0).max() > 1.0, "the pressures do not follow the state"
     finally:
         fresh.destroy_node()
+
+
+def _param_values(spec, current):
+    """Hostile values for one parameter, of its own type and of others."""
+    from hypothesis import strategies as st
+    anything = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=8),
+                         st.booleans(), st.integers(-2 ** 63, 2 ** 63 - 1))
+    if isinstance(current, (list, tuple)) or hasattr(current, "__len__") and \
+            not isinstance(current, str):
+        return st.one_of(st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=8),
+                         st.lists(st.floats(-1e6, 1e6), min_size=6, max_size=6), anything)
+    if spec.choices:
+        return st.one_of(st.sampled_from(list(spec.choices)), anything)
+    if spec.range is not None and isinstance(current, float):
+        return st.one_of(st.floats(*spec.range), anything)
+    return anything
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.data())
+def test_parameters(node, data):
+    """Any value at any writable parameter: refused (nothing changes) or applied; either way
+    the node keeps answering within the bounds."""
+    from rclpy.exceptions import ParameterException
+
+    from pma_control.controller_node import PARAMS
+    spec = data.draw(st.sampled_from([s for s in PARAMS if not s.read_only]), label="param")
+    before = node.get_parameter(spec.name).value
+    value = data.draw(_param_values(spec, before), label="value")
+    try:
+        ok = node.set_parameters([Parameter(spec.name, value=value)])[0].successful
+    except (ParameterException, TypeError, ValueError):      # rclpy refuses the type itself
+        ok = False
+    try:
+        if not ok:
+            after = node.get_parameter(spec.name).value
+            assert list(np.atleast_1d(after)) == list(np.atleast_1d(before))
+        for _ in range(3):
+            s = JointState(name=list(JOINT_NAMES), position=[0.02] * 6, velocity=[0.1] * 6)
+            s.header.stamp = node.get_clock().now().to_msg()
+            node._on_joint_state(s)
+        commands_ok(node)
+        assert node.core.rejections["internal_error"] == 0
+    finally:
+        node.set_parameters([Parameter(spec.name, value=before)])
