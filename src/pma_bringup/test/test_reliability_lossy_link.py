@@ -1,8 +1,8 @@
 """Message loss and delay (issue 8): the controller's joint states go through a relay
 (lossy_relay.py, a process of its own) that drops 10 % of them and delays the rest by up to
-5 ms, every state and command topic best effort, the graph in real time. The closed loop stays
-stable: the simulator's ground truth follows a joint-sine reference within a few degrees, and
-the figures are printed.
+5 ms, every state and command topic best effort, the graph in real time, the nominal plant
+under the paper's fuzzy PD law. The closed loop stays stable: the simulator's ground truth
+follows a joint-sine reference within a few degrees, and the figures are printed.
 
 On a loaded machine a run may not be the link under test: a starved real-time simulator runs its
 physics in one go when it gets the CPU back (a stall of the plant itself), and a starved relay
@@ -36,6 +36,10 @@ PLANT_STALL_S = 0.02
 #: ... and one whose states were older than this (p99) when the relay sent them, a starved relay
 LINK_SLACK_S = 0.005
 RELAY = os.path.join(os.path.dirname(os.path.abspath(__file__)), "lossy_relay.py")
+#: The paper's fuzzy PD law: the nominal plant is the controller's own model, so it needs neither
+#: the integral action nor the gravity adaptation of the defaults. (With them this link gave up
+#: to 5.7 deg and diverged in some runs, against 0.2-0.6 deg without: docs/faults.md.)
+PAPER_LAW = {"ki": [0.0] * 6, "gravity_adaptation_rate": 0.0}
 
 
 def graph_file(directory, overrides):
@@ -109,7 +113,7 @@ def run_once(tmp_path, launch, env):
     from pma_description.ros_common import LATCHED_QOS
     tmp_path.mkdir(parents=True, exist_ok=True)
     overrides = realtime_overrides(
-        str(tmp_path), controller=dict(NOMINAL_VALVES, best_effort_qos=True),
+        str(tmp_path), controller=dict(NOMINAL_VALVES, **PAPER_LAW, best_effort_qos=True),
         sim={"best_effort_qos": True})
     runner = LaunchRunner(graph_file(str(tmp_path), overrides), env=env,
                           log_dir=str(tmp_path / "logs"), echo=lambda line: None)
@@ -187,8 +191,6 @@ def describe(r):
             f"error max (deg) {r['max_deg']}, rms (deg) {r['rms_deg']}")
 
 
-@pytest.mark.skip(reason="unfinished (issue 8 note): on a fresh clone the real-time loop through "
-                  "the lossy relay diverged (a physics instability of the simulator)")
 def test_closed_loop_through_a_lossy_delaying_link(tmp_path):
     launch, env = installed_graph("sim.launch.yaml")
     starved = []
@@ -209,5 +211,5 @@ def test_closed_loop_through_a_lossy_delaying_link(tmp_path):
         assert r["samples"] > 500, describe(r)
         assert r["worst_deg"] < BOUND_DEG, describe(r)
         return
-    pytest.skip("the machine starved the real-time simulator in every run: "
+    pytest.skip("the machine starved the real-time graph in every run: "
                 + "; ".join(starved))
