@@ -280,7 +280,10 @@ def main_for(node_factory, args=None) -> int:
     """Spin a node until SIGINT/SIGTERM, then destroy it cleanly (ros2/examples style).
 
     The node may define `on_shutdown()`, called before destruction (e.g. to write a safe state).
+    DDS discovery stays on loopback unless ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise (two
+    machines of a lab network: docs/faults.md).
     """
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     rclpy.init(args=args)
     node = None
     stop = {"flag": False}
