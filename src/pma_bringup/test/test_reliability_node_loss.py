@@ -278,3 +278,46 @@ def test_controller_killed_the_bridge_vents_within_its_timeout(tmp_path):
     for msg in listener.msgs["bridge/applied_pressure"]:
         p = np.asarray(msg.effort)
         assert np.all(p >= 0) and np.all(p <= ShoulderModel.load().p_max)
+
+
+def test_recorder_killed_the_loop_does_not_notice(tmp_path):
+    """A node off the control path dies (the recorder, SIGKILL, on the rig graph): the commands
+    keep coming without a gap the bridge's watchdog would see, the valves stay RUNNING, and the
+    bag reads back what was recorded."""
+    from sensor_msgs.msg import JointState
+
+    from pma_hw_bridge.emulators import make_fake_iio
+    launch, env = installed_graph("hardware.launch.yaml")
+    iio = make_fake_iio(str(tmp_path / "iio"))
+    timeout = 0.1                                      # the bridge's command_timeout_s
+    overrides = write_yaml(str(tmp_path / "rig.yaml"), {
+        "bridge": {"ros__parameters": {"backend": "iio", "iio_device_path": iio,
+                                       "imu_source": "none", "command_timeout_s": timeout}},
+        "planner": {"ros__parameters": {"scenario": "joint_sine", "method": "dls"}},
+        "recorder": {"ros__parameters": {"flush_period_s": 0.5}}})
+    bag = tmp_path / "bag"
+    runner = LaunchRunner(launch, {"overrides": overrides, "bag": str(bag),
+                                   "description": "false"},
+                          env=env, log_dir=str(tmp_path / "logs"), echo=lambda line: None)
+    listener = Listener(int(env["ROS_DOMAIN_ID"]), {"pma/pressure_command": JointState})
+    valves = lambda: listener.diag("bridge: valves")  # noqa: E731
+    runner.start()
+    try:
+        assert listener.spin_until(lambda: valves().get("state") == "RUNNING"
+                                   and os.path.exists(bag / "metadata.yaml"), 60), \
+            (valves(), logs_of(tmp_path))
+        transitions = int(valves()["transitions"])
+        t_kill = time.monotonic()
+        runner.kill("recorder")
+        listener.spin_for(2.0)
+        assert [f.name for f in runner.failures] == ["recorder"]
+        arrivals = np.array(listener.arrivals["pma/pressure_command"]) - t_kill
+        gaps = np.diff(arrivals[arrivals > -0.5])
+        print(f"recorder SIGKILLed: the longest gap between commands in the 2 s after it "
+              f"{gaps.max() * 1e3:.0f} ms here (the bridge's watchdog: {timeout * 1e3:.0f} ms)")
+        # the judge is the bridge's own watchdog: no transition at all
+        assert valves()["state"] == "RUNNING" and int(valves()["transitions"]) == transitions
+    finally:
+        runner.stop()
+        listener.close()
+    assert read_in_write_order(str(bag)).get("/pma/pressure_command")
