@@ -116,6 +116,9 @@ class Progress:
         return self
 
     def _run(self, domain_id: int):
+        # This node joins the run's graph from the script's own process: on loopback like the
+        # graph's nodes, unless the caller chose a discovery range (docs/faults.md).
+        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         import rclpy
         from rosgraph_msgs.msg import Clock
         ctx = rclpy.Context()

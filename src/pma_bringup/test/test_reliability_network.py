@@ -7,6 +7,7 @@ import ast
 import os
 import re
 import subprocess
+import time
 
 import pytest
 
@@ -85,10 +86,8 @@ def test_main_for_defaults_to_loopback_before_rclpy_starts():
     assert body.index(LOCALHOST) < body.index("rclpy.init(")
 
 
-#: entry points whose own process joins a graph without going through main_for; the reason
-#: each is (or is not yet) on loopback
-OWN_RCLPY = {"pma-experiment": "its progress display (experiment.Progress) joins the graph "
-                               "with the caller's environment"}
+#: entry points whose own process joins a graph without going through main_for: what does
+OWN_RCLPY = {"pma-experiment": "its progress display (experiment.Progress) joins the graph"}
 
 
 @pytest.mark.parametrize("pkg, name, module", console_scripts(),
@@ -99,8 +98,9 @@ def test_every_console_script_stays_on_loopback(pkg, name, module):
     parts = module.split(".")
     source = read("src", pkg, *parts[:-1], parts[-1] + ".py")
     starts_rclpy = "rclpy.init(" in source or "main_for(" in source
-    if name in OWN_RCLPY and not sets_loopback_default(source):
-        pytest.xfail(f"{name}: {OWN_RCLPY[name]} (docs/faults.md)")
+    if name in OWN_RCLPY:
+        assert sets_loopback_default(source), f"{name}: {OWN_RCLPY[name]}"
+        assert source.index(LOCALHOST) < source.index("rclpy.init("), name
     if starts_rclpy:
         assert "main_for(" in source or sets_loopback_default(source), name
     if "subprocess" in source and "LaunchRunner(" not in source:   # starts processes itself
@@ -108,3 +108,32 @@ def test_every_console_script_stays_on_loopback(pkg, name, module):
     if not starts_rclpy:
         assert not re.search(r"^\s*(import rclpy|from rclpy)", source, re.M) or \
             "LaunchRunner" in source, name
+
+
+@pytest.mark.parametrize("caller, expected", [(None, "LOCALHOST"), ("SUBNET", "SUBNET")])
+def test_experiment_progress_node_defaults_to_loopback(monkeypatch, caller, expected):
+    """pma-experiment's progress node, run for real: with no discovery range set it joins on
+    loopback; a range the caller chose is kept."""
+    from pma_bringup.experiment import Progress
+    from pma_description.testing import free_domain_id
+    if caller is None:
+        monkeypatch.delenv(LOCALHOST, raising=False)
+    else:
+        monkeypatch.setenv(LOCALHOST, caller)
+    seen = {}
+    progress = Progress(free_domain_id(), "loopback", 1.0, True)
+    import rclpy
+    init = rclpy.init
+
+    def spy(*args, **kwargs):
+        seen["range"] = os.environ.get(LOCALHOST)
+        return init(*args, **kwargs)
+    monkeypatch.setattr(rclpy, "init", spy)
+    progress.start()
+    try:
+        end = time.monotonic() + 10.0
+        while "range" not in seen and progress._thread.is_alive() and time.monotonic() < end:
+            time.sleep(0.01)
+    finally:
+        progress.stop()
+    assert seen == {"range": expected}
