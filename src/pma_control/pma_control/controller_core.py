@@ -7,7 +7,10 @@
 `step` never raises on bad input: a state that cannot be used (wrong size, NaN/inf, beyond
 physical bounds) gives back the last safe command or, before any, the pretension. Rejected inputs
 are counted in `rejections`, held steps in `holds` (both by reason). The pressures of every
-command lie in [0, p_max] per muscle.
+command lie in [0, p_max] per muscle. A step at a time before the last tracking step's (the clock
+started again: a restarted simulator under use_sim_time) restarts the pressures' lead filter at
+the current command and the integral, counted in `stats["clock_jumps_back"]`; a repeated time
+repeats the filter's last output.
 """
 
 import math
@@ -177,8 +180,13 @@ class ControllerCore:
             kp, kd, _, _ = self.tuner.gains(e, e_dot, cfg.kp, cfg.kd)
         else:
             kp, kd = cfg.kp, cfg.kd
+        if self._t_prev is not None and t < self._t_prev:
+            # The clock started again (a restarted simulator under use_sim_time, a stepped
+            # clock): the integral starts afresh, as the lead filter does at the current command.
+            self.stats["clock_jumps_back"] += 1
+            self.reset_integral()
         # Integral of e over the step just ended (held at its bound, frozen while saturated).
-        dt = 0.0 if self._t_prev is None else min(max(t - self._t_prev, 0.0), 0.05)
+        dt = 0.0 if self._t_prev is None else min(t - self._t_prev, 0.05)
         self._t_prev = t
         if dt > 0.0 and not self._saturated_last:
             lim = cfg.integral_limit

@@ -286,6 +286,7 @@ class ControllerNode(Node):
                   "saturated_steps_hinge1": core.stats["saturated_hinge1"],
                   "saturated_steps_hinge2": core.stats["saturated_hinge2"],
                   "allocation_not_converged": core.stats["allocation_not_converged"],
+                  "clock_jumps_back": core.stats["clock_jumps_back"],
                   "rejected_total": sum(core.rejections.values())}
         for reason, count in sorted(core.rejections.items()):
             values[f"rejected.{reason}"] = count

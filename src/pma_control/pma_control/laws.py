@@ -174,9 +174,10 @@ class LagCompensator:
     Ta = 0 it passes the command through. Discretized so that it cancels the lag exactly for a
     command held over each step (zero-order hold): with z the target filtered by Tf, the output
     is z + (a_f / a_l)(x - z), a = 1 - exp(-dt / T), which drives the lagged actuator along z.
-    dt is the time since the previous step, so jittery or lockstep periods are handled; dt <= 0
+    dt is the time since the previous step, so jittery or lockstep periods are handled; dt == 0
     (a repeated stamp) repeats the last output, and a gap longer than `reset_after_s` (a hold, a
-    new start) restarts the filter at the current command.
+    new start) or a time before the last step's (a clock that started again: a restarted
+    simulator under use_sim_time, a stepped clock) restarts the filter at the current command.
     """
 
     def __init__(self, lag_s: float, filter_s: float, reset_after_s: float = 0.2):
@@ -197,9 +198,9 @@ class LagCompensator:
     def apply(self, t: float, x):
         if self.lag_s == 0.0:
             return x
-        if self._t is not None and t <= self._t:
+        if t == self._t:                            # a repeated stamp
             return self._y
-        if self._t is None or t - self._t > self.reset_after_s:
+        if self._t is None or t < self._t or t - self._t > self.reset_after_s:
             self._z = np.array(x, dtype=float)
             self._y = self._z
         else:

@@ -56,6 +56,27 @@ def test_ctc_uses_the_fixed_gains(model):
     np.testing.assert_array_equal(cmd.kd, KD)
 
 
+def test_a_clock_that_goes_back_restarts_the_filter_and_the_integral(model):
+    """After the clock starts again the commands are those of a fresh core (lead filter and
+    integral restarted), not the frozen pressures of the filter's old time."""
+    cfg = _config(ki=np.full(6, 10000.0))
+    core, fresh = ControllerCore(model, cfg), ControllerCore(model, cfg)
+    core.set_reference(paper_trajectory(), 0.0)
+    fresh.set_reference(paper_trajectory(), 0.0)
+    for k in range(100):                               # 0.2 s from t = 10 s with an error
+        core.step(10.0 + 0.002 * k, np.full(6, 0.01), np.zeros(6))
+    assert np.any(core.integral != 0)
+    for k in range(1, 30):                             # the clock started again at 0
+        q = np.full(6, 0.01 * np.sin(k / 5))
+        a, b = core.step(0.002 * k, q, np.zeros(6)), fresh.step(0.002 * k, q, np.zeros(6))
+        assert a.status == "track"
+        np.testing.assert_allclose(a.pressures, b.pressures, rtol=1e-9, atol=1e-6)
+        np.testing.assert_allclose(core.integral, fresh.integral, rtol=1e-12, atol=1e-15)
+    assert core.stats["clock_jumps_back"] == 1
+    repeated = core.step(a.t, np.full(6, 0.03), np.zeros(6))       # a repeated stamp
+    np.testing.assert_array_equal(repeated.pressures, a.pressures)
+
+
 @pytest.mark.parametrize("q,qd,reason", [
     (np.full(6, np.nan), np.zeros(6), "non_finite"),
     (np.zeros(6), np.array([0, 0, np.inf, 0, 0, 0]), "non_finite"),

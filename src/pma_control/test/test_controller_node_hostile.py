@@ -137,11 +137,9 @@ def test_references(node, nm, positions, times, with_rates, stamp):
     node._on_reference(reference())               # back to a sane one for the next example
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "known bug (docs/faults.md): LagCompensator.apply repeats its last output while t <= its "
-    "last t, so a node clock that starts again (a restarted simulator under use_sim_time) "
-    "freezes the pressures until it passes its old time; the core still reports 'track'"))
 def test_a_clock_that_starts_again_does_not_freeze_the_commands(node):
+    """Fixed bug (docs/faults.md): the lead filter repeated its last output until a restarted
+    clock passed its old time."""
     from pma_control.reference import trajectory_from_points
     fresh = ControllerNode(parameter_overrides=[Parameter("trigger", value="joint_states")])
     core = fresh.core
@@ -157,6 +155,7 @@ def test_a_clock_that_starts_again_does_not_freeze_the_commands(node):
         assert {c.status for c in out} == {"track"}
         p = np.array([c.pressures for c in out])
         assert np.ptp(p, axis=0).max() > 1.0, "the pressures do not follow the state"
+        assert fresh.diagnostics_values()["clock_jumps_back"] == 1
     finally:
         fresh.destroy_node()
 

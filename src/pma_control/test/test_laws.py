@@ -147,6 +147,20 @@ def test_lag_compensator_repeats_on_equal_time_and_restarts_after_a_gap():
         LagCompensator(0.03, 0.0)
 
 
+def test_lag_compensator_restarts_when_the_clock_goes_back():
+    """A clock that starts again (a restarted simulator under use_sim_time) restarts the filter
+    at the current command: from then on it gives what a fresh filter gives, not its last output
+    until the new time passes the old one."""
+    comp, fresh = LagCompensator(0.03, 0.005), LagCompensator(0.03, 0.005)
+    for k in range(50):                                   # 0.1 s of a ramp from t = 10 s
+        comp.apply(10.0 + 0.002 * k, np.array([float(k)]))
+    u = [np.array([3.0 + np.sin(k)]) for k in range(20)]
+    out = [comp.apply(0.002 * k, u[k]) for k in range(20)]
+    assert out[0][0] == u[0][0]                           # restarted at the command: no kick
+    np.testing.assert_array_equal(out, [fresh.apply(0.002 * k, u[k]) for k in range(20)])
+    np.testing.assert_array_equal(comp.apply(0.038, np.array([9.0])), out[-1])  # same stamp
+
+
 def _gravity_modes(model):
     """Eigenvalues of M^-1 dG/dq at home and at the corners of the paper's motion (1/s^2)."""
     modes = []
