@@ -1,8 +1,11 @@
-"""Benchmark of the recorder's write path (not a timed test): `bench()` prints and returns figures.
+"""pma_bringup's benchmarks (not timed tests), run by `make bench`: `bench()` prints and returns
+the figures of both.
 
-Baseline, measured in the same run: rosbags' Writer writing the same messages into one mcap
-file. The chunked writer adds one complete file per second (the SIGKILL guarantee); the ratio
-shows what that costs.
+- The recorder's write path (`recorder_bench()`). Baseline, measured in the same run: rosbags'
+  Writer writing the same messages into one mcap file. The chunked writer adds one complete
+  file per second (the SIGKILL guarantee); the ratio shows what that costs.
+- The real-time control period with idle cores and with every core busy
+  (`bench_reliability.bench()`, about a minute). Baseline: the same graph, same run, no load.
 """
 
 import os
@@ -26,7 +29,7 @@ def _messages(n):
                              "sensor_msgs/msg/JointState") for i in range(n)]
 
 
-def bench(n: int = 50000, rate_hz: float = 5000.0) -> dict:
+def recorder_bench(n: int = 50000, rate_hz: float = 5000.0) -> dict:
     """Write n JointState messages (10 muscles) arriving at rate_hz (a lockstep graph at 500 Hz
     with ten topics), one file per second."""
     data = _messages(n)
@@ -76,6 +79,15 @@ def bench(n: int = 50000, rate_hz: float = 5000.0) -> dict:
           f"{out['roll_ms_median']:.1f} ms, max {out['roll_ms_max']:.1f} ms")
     print(f"  throughput               : {out['max_msgs_per_s_one_core']:.0f} msg/s on one core "
           f"(excluding the rclpy callback, ~15-23 us/msg)")
+    return out
+
+
+
+def bench() -> dict:
+    """Both benchmarks, one after the other."""
+    from . import bench_reliability
+    out = {"recorder_write": recorder_bench()}
+    out["realtime_control_period"] = bench_reliability.bench()
     return out
 
 

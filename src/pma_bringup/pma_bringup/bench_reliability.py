@@ -8,8 +8,9 @@ process takes every pressure command; the control period is measured twice:
   plant sees, quantized to the simulator's /clock ticks);
 - in wall time, from their arrival here (it includes the DDS hop and this process's own wake-up,
   which the load hits as well).
-Baseline: the same graph in the same run with no load added. Load: one `python -c 'while True:
-pass'` per core, started (and stopped, by pid) once the loop tracks.
+Baseline: the same graph in the same run with no load added. Load: one busy Python loop per core,
+started (and stopped, by pid) once the loop tracks. Every process runs on loopback discovery and
+a domain of its own (pma_description.testing.ros_test_env) and ends with the benchmark.
 """
 
 import os
@@ -35,8 +36,21 @@ def period_stats(values_s) -> dict:
             "p99_ms": float(np.percentile(v, 99)), "max_ms": float(v.max())}
 
 
-def _hogs(n):
-    return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+def _hogs(n, lifetime_s):
+    """n busy processes. Each ends with this process (parent-death signal) and by itself after
+    lifetime_s at the latest, so none outlives the benchmark even if it is SIGKILLed."""
+    from .launch_runner import _child_setup
+    code = ("import time\nend = time.monotonic() + %r\nwhile time.monotonic() < end:\n    pass"
+            % float(lifetime_s))
+    procs = []
+    try:
+        for _ in range(n):
+            procs.append(subprocess.Popen([sys.executable, "-c", code],
+                                          stdin=subprocess.DEVNULL, preexec_fn=_child_setup))
+    except BaseException:
+        _stop(procs)
+        raise
+    return procs
 
 
 def _stop(procs):
@@ -65,8 +79,8 @@ def run(seconds: float = 10.0, hogs: int = 0, startup_timeout_s: float = 90.0) -
         listener = Listener(int(env["ROS_DOMAIN_ID"]), {"pma/pressure_command": JointState})
         cmds = listener.msgs["pma/pressure_command"]
         busy = []
-        runner.start()
         try:
+            runner.start()
             if not listener.spin_until(lambda: listener.diag(STATUS).get("status") == "track",
                                        startup_timeout_s):
                 raise RuntimeError(f"the real-time graph did not start tracking within "
@@ -74,7 +88,7 @@ def run(seconds: float = 10.0, hogs: int = 0, startup_timeout_s: float = 90.0) -
             listener.spin_for(1.0)
             before = listener.diag(STATUS)
             sim_before = listener.diag("mujoco_sim: plant")
-            busy = _hogs(hogs)
+            busy = _hogs(hogs, seconds + 30.0)
             listener.clear()
             listener.spin_for(seconds)
             after = listener.diag(STATUS)
