@@ -38,6 +38,12 @@ STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 BEST_EFFORT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                              reliability=ReliabilityPolicy.BEST_EFFORT,
                              durability=DurabilityPolicy.VOLATILE)
+#: Sensor inputs of a control loop (the bridge's gyroscope topics): only the newest sample
+#: counts. A deeper queue lets a reader that falls behind for a moment work through a backlog
+#: of old samples, each stamped as new (10 samples at 500 Hz: 20 ms of added dead time).
+SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                        reliability=ReliabilityPolicy.BEST_EFFORT,
+                        durability=DurabilityPolicy.VOLATILE)
 #: Latched data: robot_description, reference_trajectory.
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,

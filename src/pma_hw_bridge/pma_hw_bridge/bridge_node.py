@@ -24,7 +24,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
 from pma_description.params import JOINT_NAMES, ParameterError, load_params
-from pma_description.ros_common import (BEST_EFFORT_QOS, MessageError, ParamSpec,
+from pma_description.ros_common import (SENSOR_QOS, MessageError, ParamSpec,
                                         ThrottledLogger, declare_parameters, diagnostic,
                                         diagnostic_array, joint_state_msg, main_for,
                                         named_values, state_qos)
@@ -152,7 +152,7 @@ class BridgeNode(Node):
         elif self.imu_source == "topics":
             for s in SEGMENTS:
                 self.create_subscription(Imu, g(f"{s}_imu_topic"),
-                                         lambda msg, s=s: self._on_imu(s, msg), BEST_EFFORT_QOS)
+                                         lambda msg, s=s: self._on_imu(s, msg), SENSOR_QOS)
         self.pub_imu = {s: self.create_publisher(Imu, f"imu/{s}", qos) for s in SEGMENTS}
         self.pub_joints = self.create_publisher(JointState, "joint_states", qos)
         self.pub_pressure = self.create_publisher(JointState, "pma/pressure", qos)

@@ -270,6 +270,32 @@ def test_external_imu_topics(model, rng):
         rig.close()
 
 
+def test_a_bridge_that_fell_behind_publishes_the_newest_sample_not_a_backlog(model, rng):
+    # While the bridge is busy (here: not spun) its gyroscopes go on sending. Afterwards it
+    # must publish the newest attitude, not work through old samples each stamped as new
+    # (a queue of 10 at 500 Hz put 20-30 ms of dead time into the closed loop, issue 6).
+    rig = Rig(imu_source="topics", scapula_imu_topic="drv/scapula/imu",
+              humerus_imu_topic="drv/humerus/imu")
+    pubs = [rig.peer.create_publisher(Imu, f"drv/{s}/imu", 10) for s in ("scapula", "humerus")]
+    try:
+        assert rig.spin(5.0, until=lambda: all(p.get_subscription_count() for p in pubs))
+        lim = model.params.joint_limit_rad
+        poses = [rng.uniform(-lim, lim, 6) for _ in range(20)]
+        for q in poses:                       # a burst while the bridge does not run
+            r1, w1, r2, w2 = imus_from_joint_states(q, np.zeros(6))
+            stamp = rig.peer.get_clock().now().to_msg()
+            pubs[0].publish(imu_msg(r1, w1, stamp))
+            pubs[1].publish(imu_msg(r2, w2, stamp))
+        time.sleep(0.2)                       # every sample has reached the bridge's reader
+        rig.spin(0.5)
+        got = rig.got["joint_states"]
+        assert got, "no joint state after the burst"
+        np.testing.assert_allclose(got[-1].position, poses[-1], atol=1e-9)
+        assert len(got) <= 2, f"{len(got)} joint states from a backlog of old samples"
+    finally:
+        rig.close()
+
+
 def test_an_internal_error_is_the_safe_state_not_a_dead_node(rig_iio):
     rig = rig_iio
     p = rig.bridge.p_max * 0.5
