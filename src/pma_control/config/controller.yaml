@@ -29,6 +29,12 @@ controller:
       # first-order lag (identify it on the rig; 0 disables), leaving filter_s instead.
       valve_lag_s: 0.03
       filter_s: 0.005
+    approach:
+      # A reference that starts farther than threshold_rad (1 deg) from the arm (e.g. the arm on
+      # its stops after the valves were vented) begins after a quintic move to its first point
+      # whose peak speed is speed_rad_s (the paper's joint sines peak at 0.27 rad/s).
+      speed_rad_s: 0.25
+      threshold_rad: 0.0175
     pretension_n: 0.0             # 0: the shoulder model's pretension_n (config/shoulder.yaml)
     allocation_solver: active_set # active_set | proxsuite
     joint_state_timeout_s: 0.1

@@ -21,6 +21,7 @@ from typing import Optional
 import numpy as np
 
 from .allocation import MuscleAllocator
+from .approach import Approach, needs_approach
 from .fuzzy import PaperFuzzySystem
 from .laws import FuzzyFactors, FuzzyTuner, LagCompensator
 from .muscles import MuscleEvaluator
@@ -48,6 +49,10 @@ class ControllerConfig:
     # muscles are a constant torque error a PD law can only answer with a constant error.
     ki: np.ndarray = field(default_factory=lambda: np.zeros(6))
     integral_limit: float = 0.02
+    # A reference whose first point is farther than approach_threshold_rad (any joint) from the
+    # arm starts with an approach of peak speed approach_speed_rad_s (approach.py).
+    approach_speed_rad_s: float = 0.25
+    approach_threshold_rad: float = 0.0175
 
     def validated(self) -> "ControllerConfig":
         if self.law not in LAWS:
@@ -61,6 +66,12 @@ class ControllerConfig:
                 raise ValueError(f"{name} must be 6 finite values >= 0, got {value!r}")
         if not (math.isfinite(self.integral_limit) and self.integral_limit >= 0):
             raise ValueError(f"integral_limit must be finite and >= 0, got {self.integral_limit}")
+        if not (math.isfinite(self.approach_speed_rad_s) and self.approach_speed_rad_s > 0):
+            raise ValueError(f"approach_speed_rad_s must be finite and > 0, got "
+                             f"{self.approach_speed_rad_s}")
+        if not (math.isfinite(self.approach_threshold_rad) and self.approach_threshold_rad >= 0):
+            raise ValueError(f"approach_threshold_rad must be finite and >= 0, got "
+                             f"{self.approach_threshold_rad}")
         return replace(self, kp=np.asarray(self.kp, float), kd=np.asarray(self.kd, float),
                        ki=np.asarray(self.ki, float),
                        factors=FuzzyFactors(*(np.asarray(v, float) for v in (
@@ -101,6 +112,8 @@ class ControllerCore:
         self._nle = pinocchio.nonLinearEffects
         self.reference: Optional[Trajectory] = None
         self._start: Optional[float] = None
+        self.approach: Optional[Approach] = None
+        self._begun = False
         self.rejections = Counter()             # inputs refused, by reason
         self.holds = Counter()                  # steps that held the last safe command
         self.stats = Counter()                  # steps, saturated steps per hinge, holds
@@ -129,6 +142,8 @@ class ControllerCore:
             raise ValueError("the reference must have 6 joints")
         self.reference = trajectory
         self._start = start_time
+        self.approach: Optional[Approach] = None   # decided at its first step (the arm's pose)
+        self._begun = False
         self.compensator.reset()
         self.reset_integral()
 
@@ -136,6 +151,21 @@ class ControllerCore:
         self.integral = np.zeros(6)
         self._t_prev: Optional[float] = None
         self._saturated_last = False
+
+    def _begin(self, t: float, q) -> None:
+        """First step of a reference: start it, after an approach if the arm is away from it.
+
+        The approach ends at the reference's first point, and the reference begins there (at
+        its own start time if that is later): a reference is re-timed, never cut."""
+        self._begun = True
+        start = t if self._start is None else self._start
+        cfg = self.config
+        if needs_approach(q, self.reference.sample(max(t - start, 0.0))[0],
+                          cfg.approach_threshold_rad):
+            self.approach = Approach(q, self.reference.sample(0.0)[0], cfg.approach_speed_rad_s)
+            self.stats["approaches"] += 1
+            start = max(start, t + self.approach.duration)
+        self._start = start
 
     @property
     def has_reference(self) -> bool:
@@ -170,9 +200,12 @@ class ControllerCore:
             return self.hold(t, reason)
         if self.reference is None:
             return self.pretension_command(t, q)
-        if self._start is None:
-            self._start = t
-        q_d, qd_d, qdd_d = self.reference.sample(t - self._start)
+        if not self._begun:
+            self._begin(t, q)
+        if self.approach is not None and t < self._start:
+            q_d, qd_d, qdd_d = self.approach.sample(t - self._start + self.approach.duration)
+        else:
+            q_d, qd_d, qdd_d = self.reference.sample(t - self._start)
         e = q_d - q
         e_dot = qd_d - qd
         cfg = self.config

@@ -69,6 +69,11 @@ PARAMS = [
               "the pressure commands cancels; 0: no compensation", range=(0.0, 1.0)),
     ParamSpec("lag_compensation.filter_s", "Lag the lead filter leaves instead (s); its high-"
               "frequency gain is valve_lag_s / filter_s", range=(0.0005, 1.0)),
+    ParamSpec("approach.speed_rad_s", "Peak joint speed (rad/s) of the approach from the arm's "
+              "pose to a new reference's first point (a reference that starts away from the arm "
+              "is re-timed after it)", range=(0.01, 2.0)),
+    ParamSpec("approach.threshold_rad", "A reference whose first point is farther than this "
+              "(any joint, rad) from the arm starts with an approach", range=(0.0, 1.0)),
     ParamSpec("pretension_n", "Tension (N) held before a reference and aimed at by the "
               "allocation; 0: the shoulder model's pretension_n", range=(0.0, 1000.0)),
     ParamSpec("allocation_solver", "Muscle force allocation QP solver: active_set (exact, "
@@ -149,7 +154,9 @@ class ControllerNode(Node):
             valve_lag_s=float(p["lag_compensation.valve_lag_s"]),
             lag_filter_s=float(p["lag_compensation.filter_s"]),
             allocation_solver=p["allocation_solver"],
-            ki=np.array(p["ki"], float), integral_limit=float(p["integral_limit"]))
+            ki=np.array(p["ki"], float), integral_limit=float(p["integral_limit"]),
+            approach_speed_rad_s=float(p["approach.speed_rad_s"]),
+            approach_threshold_rad=float(p["approach.threshold_rad"]))
 
     def _on_set_parameters(self, params):
         result = make_param_validator(PARAMS)(params)
@@ -287,6 +294,7 @@ class ControllerNode(Node):
                   "saturated_steps_hinge2": core.stats["saturated_hinge2"],
                   "allocation_not_converged": core.stats["allocation_not_converged"],
                   "clock_jumps_back": core.stats["clock_jumps_back"],
+                  "approaches": core.stats["approaches"],
                   "rejected_total": sum(core.rejections.values())}
         for reason, count in sorted(core.rejections.items()):
             values[f"rejected.{reason}"] = count
@@ -300,6 +308,11 @@ class ControllerNode(Node):
                 "muscles_at_max": [n for n, a in zip(self.muscle_names, cmd.at_max) if a],
                 "pressure_min_pa": float(np.min(cmd.pressures)),
                 "pressure_max_pa": float(np.max(cmd.pressures))})
+        t_ref = None if cmd is None else core.reference_time(cmd.t)
+        if core.approach is not None and t_ref is not None and t_ref < 0:
+            values["approach_s_left"] = -t_ref
+        if self._reference_parse_s is not None:
+            values["reference_parse_ms"] = self._reference_parse_s * 1e3
         if self._step_us:
             steps = np.array(self._step_us)
             values["step_us_p50"] = float(np.median(steps))

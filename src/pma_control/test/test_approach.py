@@ -1,0 +1,108 @@
+"""The approach from the arm's pose to a new reference's first point, and the re-timing."""
+
+import numpy as np
+import pytest
+
+from pma_control.approach import MIN_APPROACH_S, Approach, needs_approach
+from pma_control.controller_core import ControllerConfig, ControllerCore
+from pma_control.laws import derive_fuzzy_factors
+from pma_control.reference import Trajectory
+
+KP, KD = np.full(6, 800.0), np.full(6, 68.0)
+STOPS = np.array([-0.17, 0.19, 0.06, 0.0, 0.25, 0.05])     # where a vented arm rests (rad)
+
+
+def _core(model, **kw):
+    return ControllerCore(model, ControllerConfig(
+        law="fuzzy", kp=KP, kd=KD, factors=derive_fuzzy_factors(KP, KD), pretension_n=0.0,
+        valve_lag_s=0.03, lag_filter_s=0.005, **kw))
+
+
+def _reference(target):
+    t = np.linspace(0.0, 2.0, 41)
+    s = t / 2.0
+    return Trajectory.from_arrays(t, np.outer(3 * s ** 2 - 2 * s ** 3, target))
+
+
+def test_quintic_rest_to_rest_within_the_speed():
+    a = Approach(STOPS, np.zeros(6), speed_rad_s=0.25)
+    assert a.duration == pytest.approx(1.875 * 0.25 / 0.25)
+    t = np.linspace(-0.1, a.duration + 0.1, 2001)
+    q, qd, qdd = (np.array(x) for x in zip(*(a.sample(x) for x in t)))
+    np.testing.assert_allclose(q[0], STOPS)
+    np.testing.assert_allclose(q[-1], 0.0, atol=1e-15)
+    np.testing.assert_allclose(qd[[0, -1]], 0.0, atol=1e-15)
+    assert np.abs(qd).max() <= 0.25 + 1e-12
+    assert np.abs(qd).max() >= 0.25 * 0.999            # the speed is used, not undercut
+    np.testing.assert_allclose(np.gradient(q, t, axis=0)[5:-5], qd[5:-5], atol=2e-3)
+    np.testing.assert_allclose(np.gradient(qd, t, axis=0)[5:-5], qdd[5:-5], atol=2e-2)
+
+
+def test_a_short_approach_lasts_its_minimum():
+    assert Approach(np.zeros(6), np.full(6, 1e-3), 0.25).duration == MIN_APPROACH_S
+
+
+def test_bad_approaches_are_refused():
+    with pytest.raises(ValueError, match="finite"):
+        Approach(np.full(6, np.nan), np.zeros(6), 0.25)
+    with pytest.raises(ValueError, match="size"):
+        Approach(np.zeros(5), np.zeros(6), 0.25)
+    with pytest.raises(ValueError, match="speed"):
+        Approach(np.zeros(6), np.ones(6), 0.0)
+
+
+def test_threshold():
+    assert not needs_approach(np.zeros(6), np.full(6, 0.01), 0.0175)
+    assert needs_approach(np.zeros(6), np.r_[np.zeros(5), 0.02], 0.0175)
+
+
+def test_a_reference_away_from_the_arm_begins_after_the_approach(model):
+    core = _core(model)
+    target = np.radians([3.0, -3.0, 2.0, 4.0, -4.0, 3.0])
+    ref = _reference(target)
+    core.set_reference(ref)
+    t0 = 10.0
+    first = core.step(t0, STOPS, np.zeros(6))
+    assert first.status == "track" and core.stats["approaches"] == 1
+    T = core.approach.duration
+    assert core.reference_time(t0) == pytest.approx(-T)
+    # The law's target at the first step is the arm's own pose: no step of the error.
+    np.testing.assert_allclose(core.approach.sample(0.0)[0], STOPS)
+    # Halfway the desired pose is halfway; at the end the reference starts from its first point.
+    mid = core.approach.sample(T / 2)[0]
+    np.testing.assert_allclose(mid, STOPS / 2, atol=1e-12)
+    core.step(t0 + T, np.zeros(6), np.zeros(6))
+    assert core.reference_time(t0 + T) == pytest.approx(0.0)
+    assert core.reference_time(t0 + T + 2.0) == pytest.approx(ref.duration)
+
+
+def test_no_approach_when_the_arm_is_at_the_start(model):
+    core = _core(model)
+    core.set_reference(_reference(np.full(6, 0.05)))
+    core.step(3.0, np.full(6, 0.005), np.zeros(6))
+    assert core.approach is None and core.stats["approaches"] == 0
+    assert core.reference_time(3.0) == 0.0
+
+
+def test_an_absolute_start_later_than_the_approach_is_kept(model):
+    core = _core(model)
+    core.set_reference(_reference(np.full(6, 0.05)), start_time=20.0)
+    core.step(10.0, STOPS, np.zeros(6))
+    assert core.approach is not None and core.reference_time(10.0) == pytest.approx(-10.0)
+
+
+def test_every_new_reference_is_checked_again(model):
+    core = _core(model)
+    core.set_reference(_reference(np.full(6, 0.05)))
+    core.step(0.0, np.zeros(6), np.zeros(6))
+    assert core.approach is None
+    core.set_reference(_reference(np.full(6, 0.05)))
+    core.step(5.0, STOPS, np.zeros(6))                  # the arm was pushed away meanwhile
+    assert core.approach is not None and core.stats["approaches"] == 1
+
+
+def test_bad_approach_settings_are_refused(model):
+    with pytest.raises(ValueError, match="approach_speed"):
+        _core(model, approach_speed_rad_s=0.0)
+    with pytest.raises(ValueError, match="approach_threshold"):
+        _core(model, approach_threshold_rad=float("nan"))
