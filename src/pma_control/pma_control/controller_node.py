@@ -10,12 +10,20 @@ Subscribes `joint_states` and `reference_trajectory`; publishes `joint_torque_co
 - trigger `joint_states` (lockstep): answers each joint state with exactly one command stamped
   with that state's stamp (a state it rejects gets the held command); nothing before a reference.
 
+A reference is read off the control thread: its subscription hands the serialized bytes to a
+parser thread (trajectory_cdr: a 20 000-point reference in milliseconds, without a Python object
+per point), and the control thread takes the parsed Trajectory at its next step (timer or joint
+state) or diagnostics tick, so a long reference never holds up the commands (the hardware
+bridge's command watchdog is 0.1 s). A reference that arrives while an older one still waits to
+be parsed replaces it (counted: `rejected.reference_superseded`).
+
 Bad input (NaN/inf, unknown/missing names, wrong sizes, stale or future stamps, a reference with
 wrong joint names) never kills the node: it is counted in diagnostics, logged (throttled), and
 the command holds its last safe value or the pretension.
 """
 
 import sys
+import threading
 import time
 from collections import deque
 
@@ -24,6 +32,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -36,7 +45,8 @@ from pma_description.ros_common import (LATCHED_QOS, MessageError, ParamSpec, Th
 
 from .controller_core import LAWS, ControllerConfig, ControllerCore
 from .laws import FuzzyFactors
-from .reference import TrajectoryError, trajectory_from_points
+from .reference import TrajectoryError, trajectory_from_columns, trajectory_from_points
+from .trajectory_cdr import CdrLayoutError, parse_joint_trajectory
 
 PACKAGE = "pma_control"
 CONFIG = "controller.yaml"
@@ -123,8 +133,10 @@ class ControllerNode(Node):
         self.pub_pressure = self.create_publisher(JointState, "pma/pressure_command", pub_qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(JointState, "joint_states", self._on_joint_state, qos)
-        self.create_subscription(JointTrajectory, "reference_trajectory", self._on_reference,
-                                 LATCHED_QOS)
+        self._parser = ReferenceParser(parse_reference)
+        self._reference_parse_s = None
+        self.create_subscription(JointTrajectory, "reference_trajectory",
+                                 self._on_reference_bytes, LATCHED_QOS, raw=True)
 
         self.state = None            # (q, qd, stamp_ns) of the latest valid joint state
         self._state_wall = None      # steady time of its receipt
@@ -184,6 +196,8 @@ class ControllerNode(Node):
 
     @_guarded
     def _on_joint_state(self, msg: JointState) -> None:
+        if self._parser.results:
+            self._take_parsed_references()
         stamp_ns = _stamp_ns(msg.header.stamp)
         state = self._parse_state(msg, stamp_ns)
         if state is not None:
@@ -222,27 +236,40 @@ class ControllerNode(Node):
         return q, qd, stamp_ns
 
     @_guarded
+    def _on_reference_bytes(self, data: bytes) -> None:
+        """A serialized reference: to the parser thread (the newest one waiting wins)."""
+        if self._parser.submit(data):
+            self._reject("reference_superseded", "reference_trajectory: a newer reference "
+                         "arrived before this one was parsed; it is dropped")
+
+    @_guarded
     def _on_reference(self, msg: JointTrajectory) -> None:
-        try:
-            points = [(pt.time_from_start.sec + pt.time_from_start.nanosec * 1e-9, pt.positions,
-                       pt.velocities, pt.accelerations) for pt in msg.points]
-            traj = trajectory_from_points(msg.joint_names, points, JOINT_NAMES)
-        except TrajectoryError as exc:
-            self._reject("reference_" + _reason_key(str(exc)),
-                         f"reference_trajectory: {exc}; keeping the previous reference")
+        """A reference message, parsed and taken in the calling thread (tests, tools)."""
+        self._take_reference(reference_from_message(msg))
+
+    def _take_parsed_references(self) -> None:
+        """Take what the parser thread finished (called in the executor's thread)."""
+        while self._parser.results:
+            self._take_reference(self._parser.results.popleft())
+
+    def _take_reference(self, parsed) -> None:
+        if parsed[0] == "rejected":
+            _, reason, text = parsed
+            self._reject(reason, f"reference_trajectory: {text}; keeping the previous "
+                         "reference")
             return
-        stamp_ns = _stamp_ns(msg.header.stamp)
-        if stamp_ns < 0:
-            self._reject("reference_negative_stamp", "reference_trajectory: negative start "
-                         "stamp; keeping the previous reference")
-            return
+        _, traj, stamp_ns, n_points, parse_s = parsed
         self.core.set_reference(traj, None if stamp_ns == 0 else stamp_ns * 1e-9)
-        self.get_logger().info(f"reference: {len(points)} points, {traj.duration:.3f} s, "
+        self._reference_parse_s = parse_s
+        self.get_logger().info(f"reference: {n_points} points, {traj.duration:.3f} s, "
                                + ("starts at the next step" if stamp_ns == 0 else
-                                  f"starts at t = {stamp_ns * 1e-9:.3f} s"))
+                                  f"starts at t = {stamp_ns * 1e-9:.3f} s")
+                               + f" (parsed in {parse_s * 1e3:.1f} ms)")
 
     @_guarded
     def _on_timer(self) -> None:
+        if self._parser.results:
+            self._take_parsed_references()
         now = self.get_clock().now()
         t = now.nanoseconds * 1e-9
         if self.state is None:
@@ -321,6 +348,7 @@ class ControllerNode(Node):
 
     @_guarded
     def _publish_diagnostics(self) -> None:
+        self._take_parsed_references()
         values = self.diagnostics_values()
         cmd = self._last
         if cmd is not None and cmd.status == "hold":
@@ -331,6 +359,95 @@ class ControllerNode(Node):
             level, text = DiagnosticStatus.OK, "ok" if cmd is not None else "waiting"
         self.pub_diag.publish(diagnostic_array(self.get_clock().now().to_msg(), [
             diagnostic("pma_control/controller", "controller", level, text, values)]))
+
+
+    def destroy_node(self):
+        self._parser.close()
+        return super().destroy_node()
+
+
+class ReferenceParser:
+    """A thread that parses serialized references: `submit` puts the bytes in a one-place slot
+    (a newer reference replaces one still waiting), `results` (a deque) receives what `parse`
+    returned, in order, for the control thread to take."""
+
+    def __init__(self, parse):
+        self._parse = parse
+        self._cond = threading.Condition()
+        self._data = None
+        self._closed = False
+        self.results = deque()
+        self._thread = threading.Thread(target=self._run, name="reference_parser", daemon=True)
+        self._thread.start()
+
+    def submit(self, data) -> bool:
+        """Queue data; True if it replaced a reference that was still waiting."""
+        with self._cond:
+            replaced = self._data is not None
+            self._data = data
+            self._cond.notify()
+        return replaced
+
+    def _run(self) -> None:
+        while True:
+            with self._cond:
+                while self._data is None and not self._closed:
+                    self._cond.wait()
+                if self._closed:
+                    return
+                data, self._data = self._data, None
+            self.results.append(self._parse(data))
+
+    def close(self) -> None:
+        with self._cond:
+            self._closed = True
+            self._cond.notify()
+        self._thread.join(timeout=2.0)
+
+
+def parse_reference(data) -> tuple:
+    """Serialized JointTrajectory bytes -> ("ok", Trajectory, stamp_ns, n_points, parse_s) or
+    ("rejected", reason, text). Never raises: it runs in the parser thread. XCDR1 bytes (every
+    usual rmw) are read by trajectory_cdr; others go through rclpy's deserialization."""
+    t0 = time.perf_counter()
+    try:
+        try:
+            raw = parse_joint_trajectory(data)
+        except CdrLayoutError:
+            try:
+                msg = deserialize_message(data, JointTrajectory)
+            except Exception as exc:  # noqa: BLE001 - whatever the rmw raises
+                return ("rejected", "reference_malformed",
+                        f"cannot deserialize: {type(exc).__name__}: {exc}")
+            return reference_from_message(msg, t0)
+        stamp_ns = raw.stamp_sec * 1_000_000_000 + raw.stamp_nanosec
+        if raw.columns is not None:
+            traj = trajectory_from_columns(raw.joint_names, *raw.columns, JOINT_NAMES)
+        else:
+            traj = trajectory_from_points(raw.joint_names, raw.points, JOINT_NAMES)
+        return _checked_reference(traj, stamp_ns, raw.n_points, t0)
+    except TrajectoryError as exc:
+        return ("rejected", "reference_" + _reason_key(str(exc)), str(exc))
+    except Exception as exc:  # noqa: BLE001 - the parser thread must not die
+        return ("rejected", "internal_error", f"parsing: {type(exc).__name__}: {exc}")
+
+
+def reference_from_message(msg: JointTrajectory, t0: float = None) -> tuple:
+    """parse_reference for a deserialized message."""
+    t0 = time.perf_counter() if t0 is None else t0
+    try:
+        points = [(pt.time_from_start.sec + pt.time_from_start.nanosec * 1e-9, pt.positions,
+                   pt.velocities, pt.accelerations) for pt in msg.points]
+        traj = trajectory_from_points(msg.joint_names, points, JOINT_NAMES)
+    except TrajectoryError as exc:
+        return ("rejected", "reference_" + _reason_key(str(exc)), str(exc))
+    return _checked_reference(traj, _stamp_ns(msg.header.stamp), len(points), t0)
+
+
+def _checked_reference(traj, stamp_ns: int, n_points: int, t0: float) -> tuple:
+    if stamp_ns < 0:
+        return ("rejected", "reference_negative_stamp", "negative start stamp")
+    return ("ok", traj, stamp_ns, n_points, time.perf_counter() - t0)
 
 
 def _stamp_ns(stamp) -> int:

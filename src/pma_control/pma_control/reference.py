@@ -107,15 +107,7 @@ def trajectory_from_points(joint_names: Sequence[str], points, expected: Sequenc
     accelerations may be empty, for all points or for none.
     """
     names = list(joint_names)
-    if len(set(names)) != len(names):
-        raise TrajectoryError("duplicate joint names")
-    unknown = [n for n in names if n not in expected]
-    if unknown:
-        raise TrajectoryError(f"unknown joint name {unknown[0]!r}")
-    missing = [n for n in expected if n not in names]
-    if missing:
-        raise TrajectoryError(f"missing joint name {missing[0]!r}")
-    order = [names.index(n) for n in expected]
+    order = _column_order(names, expected)
     points = list(points)
     if not points:
         raise TrajectoryError("no points")
@@ -132,6 +124,39 @@ def trajectory_from_points(joint_names: Sequence[str], points, expected: Sequenc
     velocities = _all_or_none(vel, order, "velocities")
     accelerations = _all_or_none(acc, order, "accelerations")
     return Trajectory.from_arrays(times, pos, velocities, accelerations)
+
+
+def trajectory_from_columns(joint_names: Sequence[str], times, positions, velocities,
+                            accelerations, expected: Sequence[str]) -> Trajectory:
+    """trajectory_from_points for points that all have the same sizes, as columns in message
+    order: times (N,), positions (N, n_p), velocities (N, n_v), accelerations (N, n_a), where
+    n_v and n_a may be 0 (none given). The same checks and the same errors."""
+    names = list(joint_names)
+    order = _column_order(names, expected)
+    if len(times) == 0:
+        raise TrajectoryError("no points")
+    n = len(names)
+    for what, arr in (("positions", positions), ("velocities", velocities),
+                      ("accelerations", accelerations)):
+        if arr.shape[1] != n and (what == "positions" or arr.shape[1] != 0):
+            raise TrajectoryError(f"point 0: {arr.shape[1]} {what} for {n} joints")
+    idx = np.array(order)
+    return Trajectory.from_arrays(times, positions[:, idx],
+                                  velocities[:, idx] if velocities.shape[1] else None,
+                                  accelerations[:, idx] if accelerations.shape[1] else None)
+
+
+def _column_order(names: list, expected: Sequence[str]) -> list:
+    """The index in `names` of every expected joint, after checking the names."""
+    if len(set(names)) != len(names):
+        raise TrajectoryError("duplicate joint names")
+    unknown = [n for n in names if n not in expected]
+    if unknown:
+        raise TrajectoryError(f"unknown joint name {unknown[0]!r}")
+    missing = [n for n in expected if n not in names]
+    if missing:
+        raise TrajectoryError(f"missing joint name {missing[0]!r}")
+    return [names.index(n) for n in expected]
 
 
 def _all_or_none(rows, order, what) -> Optional[np.ndarray]:

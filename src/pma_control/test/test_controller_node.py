@@ -284,6 +284,92 @@ def test_reference_without_points_or_with_a_negative_stamp_is_rejected(harness):
     assert values["reference"] == "none"
 
 
+def _long_reference(n, amplitude):
+    msg = JointTrajectory(joint_names=list(JOINT_NAMES))
+    for k in range(n):
+        t = 0.002 * k
+        msg.points.append(JointTrajectoryPoint(
+            positions=[amplitude * np.sin(t)] * 6, velocities=[amplitude * np.cos(t)] * 6,
+            accelerations=[-amplitude * np.sin(t)] * 6,
+            time_from_start=Duration(sec=int(t), nanosec=int(round((t % 1) * 1e9)))))
+    return msg
+
+
+def test_a_long_reference_is_parsed_while_the_commands_keep_coming(harness):
+    """A 20 000-point reference (the planner's most) is read off the control thread: the
+    pressure commands keep their rate while it is parsed and it is taken afterwards. Read in the
+    control thread it stopped them for 0.5-0.8 s (deserialization and parsing), beyond the
+    hardware bridge's 0.1 s command watchdog. A gap also needs the machine to let this process
+    run: up to three references are tried, one must go through with every gap below 80 ms
+    (the 200 Hz period is 5 ms)."""
+    from rclpy.serialization import serialize_message
+    node = harness.node
+    harness.reference()
+    harness.feed(0.2)
+    gaps = []
+    for amplitude in (0.05, 0.06, 0.07):
+        data = serialize_message(_long_reference(20000, amplitude))   # before the measurement
+        harness.feed(0.2)                             # steady again after the time it took
+        before = node.core.reference
+        harness.pressures.clear()
+        published = harness.now().nanoseconds * 1e-9
+        harness.ref.publish(data)
+        start = time.monotonic()
+        taken = None
+        while time.monotonic() - start < 10.0 and (
+                taken is None or time.monotonic() - taken < 0.2):
+            harness.state()
+            harness.spin_for(0.01)
+            if taken is None and node.core.reference is not before:
+                taken = time.monotonic()
+        assert taken is not None, "the long reference was never taken"
+        ref = node.core.reference
+        assert ref.positions.shape == (20000, 6)
+        np.testing.assert_allclose(ref.positions[785], amplitude * np.sin(1.57), rtol=1e-12)
+        stamps = np.array([published] + [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+                                         for m in harness.pressures])
+        stamps = stamps[stamps >= published]          # none sent before it still in the queue
+        gaps.append(float(np.diff(stamps).max()))
+        print(f"20 000-point reference taken {taken - start:.3f} s after publishing, "
+              f"{len(stamps)} commands, largest gap {gaps[-1] * 1e3:.1f} ms, parsed in "
+              f"{node._reference_parse_s * 1e3:.1f} ms")
+        if gaps[-1] < 0.08:
+            break
+    assert min(gaps) < 0.08, gaps
+    values, _ = harness.diag(feed=True)
+    assert values["status"] == "track" and values["rejected_total"] == "0"
+    assert float(values["reference_parse_ms"]) > 0
+
+
+def test_the_reference_parser_keeps_only_the_newest_waiting_reference():
+    """One reference is parsed at a time; of those that arrive meanwhile only the newest waits
+    (the others are reported as replaced); results come out in order."""
+    import threading
+
+    from pma_control.controller_node import ReferenceParser
+    release, started = threading.Event(), threading.Event()
+
+    def parse(data):
+        started.set()
+        release.wait(5.0)
+        return data
+
+    parser = ReferenceParser(parse)
+    try:
+        assert parser.submit("a") is False
+        assert started.wait(5.0)                  # "a" is being parsed
+        assert parser.submit("b") is False
+        assert parser.submit("c") is True         # replaced "b", still waiting
+        release.set()
+        end = time.monotonic() + 5.0
+        while len(parser.results) < 2 and time.monotonic() < end:
+            time.sleep(0.01)
+        time.sleep(0.05)
+        assert list(parser.results) == ["a", "c"]
+    finally:
+        parser.close()
+
+
 def test_parameters_are_validated_and_applied_live(harness):
     node = harness.node
     bad = node.set_parameters([Parameter("kp", value=[1.0] * 5)])[0]
