@@ -1,4 +1,6 @@
-"""The fused per-step muscle evaluation equals ShoulderModel's reference methods."""
+"""The per-step muscle evaluation (an adapter over ShoulderModel.muscle_geometry) equals
+ShoulderModel's checked methods, which pma_description checks against MuJoCo and finite
+differences."""
 
 import numpy as np
 

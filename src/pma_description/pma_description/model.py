@@ -23,30 +23,20 @@ from .rotations import euler_xyz_to_matrix
 from .urdf import build_urdf
 
 
-def _euler_terms(a: float, b: float, c: float) -> list:
-    """The 36 entries of R = Rx(a) Ry(b) Rz(c) followed by dR/da, dR/db, dR/dc (row-major).
-    Scalar math into one flat list: this is on the control loop's path."""
-    ca, sa, cb, sb, cc, sc = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(c), \
-        math.sin(c)
-    return [
-        cb * cc, -cb * sc, sb,
-        ca * sc + sa * sb * cc, ca * cc - sa * sb * sc, -sa * cb,
-        sa * sc - ca * sb * cc, sa * cc + ca * sb * sc, ca * cb,
-        0.0, 0.0, 0.0,
-        -sa * sc + ca * sb * cc, -sa * cc - ca * sb * sc, -ca * cb,
-        ca * sc + sa * sb * cc, ca * cc - sa * sb * sc, -sa * cb,
-        -sb * cc, sb * sc, cb,
-        sa * cb * cc, -sa * cb * sc, sa * sb,
-        -ca * cb * cc, ca * cb * sc, -ca * sb,
-        -cb * sc, -cb * cc, 0.0,
-        ca * cc - sa * sb * sc, -ca * sc - sa * sb * cc, 0.0,
-        sa * cc + ca * sb * sc, -sa * sc + ca * sb * cc, 0.0]
+def _rotation_and_axes(a: float, b: float, c: float):
+    """vec(Rx(a) Ry(b) Rz(c)) (row major, 9 floats) and the joint axes w_alpha, w_beta, w_gamma
+    in the parent frame (dR/dq_k = [w_k]x R). Scalar math: this is on the control loop's path."""
+    ca, sa, cb, sb, cc, sc = math.cos(a), math.sin(a), math.cos(b), math.sin(b), \
+        math.cos(c), math.sin(c)
+    r = (cb * cc, -cb * sc, sb,
+         ca * sc + sa * sb * cc, ca * cc - sa * sb * sc, -sa * cb,
+         sa * sc - ca * sb * cc, sa * cc + ca * sb * sc, ca * cb)
+    axes = (1.0, 0.0, 0.0, 0.0, ca, sa, sb, -sa * cb, ca * cb)
+    return r, axes
 
 
-def euler_and_derivatives(q):
-    """For both hinges: array (2, 4, 3, 3) = [hinge][R, dR/da, dR/db, dR/dc]."""
-    return np.array(_euler_terms(q[0], q[1], q[2]) + _euler_terms(q[3], q[4], q[5])
-                    ).reshape(2, 4, 3, 3)
+def _skew(v) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 class ShoulderModel:
@@ -60,15 +50,9 @@ class ShoulderModel:
         self.n_muscles = len(params.muscles)
         ms = params.muscles
         n1 = sum(m.hinge == 1 for m in ms)      # params guarantee: hinge-1 muscles come first
-        self._rows1, self._rows2 = slice(0, n1), slice(n1, len(ms))
-        self._origin = np.array([m.origin_m for m in ms])
-        self._insertion = np.array([m.insertion_m for m in ms])
-        # Per hinge: (moving attachments x_i, x_i^T, fixed part of the muscle vector).
-        self._hinge_terms = [
-            (self._insertion[rows], np.ascontiguousarray(self._insertion[rows].T),
-             offset - self._origin[rows], rows, cols)
-            for rows, offset, cols in ((self._rows1, params.hinge1_m, slice(0, 3)),
-                                       (self._rows2, params.hinge2_m, slice(3, 6)))]
+        #: muscle index ranges of hinge 1 and hinge 2 (their blocks of J and of the torque map)
+        self.hinge_slices = (slice(0, n1), slice(n1, len(ms)))
+        self._build_fused_map()
         self.nominal_length = np.array([m.type.nominal_length_m for m in ms])
         self.connector_length = np.array([m.connector_length_m for m in ms])
         self.max_contraction = np.array([m.type.max_contraction for m in ms])
@@ -128,25 +112,58 @@ class ShoulderModel:
         inner = p.hinge2_m + r23 @ p.end_point_m
         return p.hinge1_m + np.einsum("nij,nj->ni", r12, inner)
 
+    def _build_fused_map(self):
+        """The constant map of `muscle_geometry`: vec(R12), vec(R23) -> [d_i; -(r_i x k_i)].
+
+        A muscle of a hinge with rotation R has the vector d = R x + k, L = |d|, with x its moving
+        attachment and k the hinge centre minus its fixed one (Eq. 2: x = B_i, k = O2 - A_i;
+        Eq. 3: x = C_i, k = O3 - B_i). With dR/dq_k = [w_k]x R (w: the joint axes in the parent
+        frame) and r = R x, dL/dq_k = (d / L) . (w_k x r) = w_k . (r x d) / L = w_k . (r x k) / L,
+        and both d and r x k are linear in the nine entries of R: one (6n, 18) matrix gives them
+        for every muscle of both hinges at once (hinge 2 reads vec(R23), columns 9..17).
+        """
+        p = self.params
+        blocks_d, blocks_x, offsets = [], [], []
+        for hinge, sl in zip((1, 2), self.hinge_slices):
+            centre = p.hinge1_m if hinge == 1 else p.hinge2_m
+            for m in p.muscles[sl]:
+                k = centre - m.origin_m
+                rot_x = np.zeros((3, 18))                 # (R x)_j = sum_l R_jl x_l
+                rot_x[:, 9 * (hinge - 1):9 * hinge] = np.kron(np.eye(3), m.insertion_m[None, :])
+                blocks_d.append(rot_x)
+                blocks_x.append(_skew(k) @ rot_x)          # -(r x k) = [k]x r
+                offsets.append(k)
+        self._fused = np.vstack(blocks_d + blocks_x)
+        self._fused_offset = np.concatenate(offsets).reshape(-1, 3)
+        self._ones3 = np.ones(3)
+
+    def muscle_geometry(self, q):
+        """(lengths L (10,), torque map A = -J^T (6, 10)) for 6 finite joint angles, NOT
+        checked: the control loop's form of muscle_state (validated input, joint torque of
+        tensions F = A @ F). One fused pass (about 10 us; the per-hinge einsum form took 25 us)."""
+        r1, w1 = _rotation_and_axes(float(q[0]), float(q[1]), float(q[2]))
+        r2, w2 = _rotation_and_axes(float(q[3]), float(q[4]), float(q[5]))
+        n = self.n_muscles
+        both = (self._fused @ np.array(r1 + r2)).reshape(2 * n, 3)
+        d = both[:n] + self._fused_offset
+        lengths = np.sqrt((d * d) @ self._ones3)
+        moment = both[n:] / lengths[:, None]                   # -(r x k) / L per muscle
+        # A = -J^T: block h is W_h (-(r x k) / L)^T, W_h the hinge's joint axes as rows
+        k = self.hinge_slices[0].stop
+        a = np.zeros((6, n))
+        w = np.array(w1 + w2).reshape(6, 3)
+        np.matmul(w[:3], moment[:k].T, out=a[:3, :k])
+        np.matmul(w[3:], moment[k:].T, out=a[3:, k:])
+        return lengths, a
+
     def muscle_state(self, q):
-        """(lengths (10,), J = dL/dq (10, 6)) in one pass: what the control loop needs.
+        """(lengths (10,), J = dL/dq (10, 6)) in one pass (muscle_geometry, checked).
 
         Eq. 2: L_i = |R12 B_i + O2 - A_i| (i = 1-4); Eq. 3: L_i = |R23 C_i + O3 - B_i| (5-10).
-        J (Eq. 7) in closed form: dL_i/dq_k = u_i . (dR/dq_k) x_i, u_i the unit muscle vector and
-        x_i its moving attachment; block diagonal by hinge.
+        J (Eq. 7) in closed form (see _build_fused_map); block diagonal by hinge.
         """
-        q = self._q(q)
-        jac = np.zeros((self.n_muscles, 6))
-        lengths = np.empty(self.n_muscles)
-        for (x, xt, fixed, rows, cols), terms in zip(self._hinge_terms,
-                                                      euler_and_derivatives(q)):
-            rot, drot = terms[0], terms[1:]
-            vec = x @ rot.T + fixed                              # (n, 3) muscle vectors
-            length = np.sqrt(np.einsum("ij,ij->i", vec, vec))
-            # (drot @ x^T): (3 [k], 3 [xyz], n); contract xyz with the unit vectors.
-            jac[rows, cols] = np.einsum("kjn,nj->nk", drot @ xt, vec / length[:, None])
-            lengths[rows] = length
-        return lengths, jac
+        lengths, a = self.muscle_geometry(self._q(q))
+        return lengths, -a.T
 
     def muscle_lengths(self, q) -> np.ndarray:
         """Distances between each muscle's attachment points (m), Eq. 2-3."""
@@ -154,8 +171,9 @@ class ShoulderModel:
 
     def contractions_from_lengths(self, lengths) -> np.ndarray:
         """Contraction ratio of each muscle's active part: (L0 - (L - connectors)) / L0."""
-        active = np.asarray(lengths, dtype=float) - self.connector_length
-        return (self.nominal_length - active) / self.nominal_length
+        if not isinstance(lengths, np.ndarray):
+            lengths = np.asarray(lengths, dtype=float)
+        return (self.nominal_length - (lengths - self.connector_length)) / self.nominal_length
 
     def contractions(self, q) -> np.ndarray:
         return self.contractions_from_lengths(self.muscle_lengths(q))
