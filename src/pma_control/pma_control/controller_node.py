@@ -40,8 +40,8 @@ from pma_description import JOINT_NAMES, ParameterError, ShoulderModel
 from pma_description.ros_common import (LATCHED_QOS, MessageError, ParamSpec, ThrottledLogger,
                                         check_param, declare_parameters, diagnostic,
                                         diagnostic_array, joint_state_msg, main_for,
-                                        make_param_validator, named_values, state_pub_qos,
-                                        state_qos)
+                                        control_sub_qos, make_param_validator, named_values,
+                                        state_pub_qos)
 
 from .controller_core import LAWS, ControllerConfig, ControllerCore
 from .laws import FuzzyFactors
@@ -126,7 +126,7 @@ class ControllerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.muscle_names = list(self.model.muscle_names)
 
-        qos = state_qos(bool(p["best_effort_qos"]))
+        qos = control_sub_qos(bool(p["best_effort_qos"]))
         pub_qos = state_pub_qos(bool(p["best_effort_qos"]))
         self.pub_torque = self.create_publisher(JointState, "joint_torque_command", pub_qos)
         self.pub_tension = self.create_publisher(JointState, "pma/tension_command", pub_qos)

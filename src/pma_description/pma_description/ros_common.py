@@ -54,11 +54,23 @@ def state_qos(best_effort: bool) -> QoSProfile:
     return BEST_EFFORT_QOS if best_effort else STATE_QOS
 
 
+def control_sub_qos(best_effort: bool) -> QoSProfile:
+    """Subscriptions on the control path (joint_states at the controller, pma/pressure_command
+    at the bridge and the simulator): keep last 1. A reader that stalls once behind a queue of 10
+    and then keeps pace with the writer never catches up: every sample it reads is 10 periods
+    old (measured: 20 ms of dead time between the controller and the bridge, which made the loop
+    oscillate). Only the newest state or command matters; lockstep has one in flight at a time."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=(ReliabilityPolicy.BEST_EFFORT if best_effort
+                                   else ReliabilityPolicy.RELIABLE),
+                      durability=DurabilityPolicy.VOLATILE)
+
+
 def state_pub_qos(best_effort: bool) -> QoSProfile:
     """Publishers of the state topics: the same QoS with a deeper history. A reliable writer
     drops what a reader has not acknowledged beyond its depth, so a recorder that stalls for a
     moment (closing a bag file) must not cost samples: 200 is 0.4 s at 500 Hz. Readers keep a
-    short queue (STATE_QOS) so that a controller never works through a stale backlog."""
+    short queue (control_sub_qos on the control path) so that none works through a backlog."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
                       reliability=(ReliabilityPolicy.BEST_EFFORT if best_effort
                                    else ReliabilityPolicy.RELIABLE),

@@ -18,6 +18,7 @@ import sys
 import time
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
@@ -27,7 +28,7 @@ from pma_description.params import JOINT_NAMES, ParameterError, load_params
 from pma_description.ros_common import (SENSOR_QOS, MessageError, ParamSpec,
                                         ThrottledLogger, declare_parameters, diagnostic,
                                         diagnostic_array, joint_state_msg, main_for,
-                                        named_values, state_qos)
+                                        control_sub_qos, named_values, state_pub_qos)
 from pma_description.rotations import matrix_to_quat
 
 from .attitude import Attitude
@@ -144,7 +145,7 @@ class BridgeNode(Node):
         self.attitude = Attitude(g("scapula_mounting_euler_xyz"), g("humerus_mounting_euler_xyz"))
         self.trackers = {s: SensorTracker(s) for s in SEGMENTS}
         self.serial = {}
-        qos = state_qos(g("best_effort_qos"))
+        qos = state_pub_qos(g("best_effort_qos"))
         if self.imu_source == "serial":
             for s in SEGMENTS:
                 self.serial[s] = SerialSensor(self.trackers[s], g(f"{s}_serial_port"),
@@ -158,7 +159,8 @@ class BridgeNode(Node):
         self.pub_pressure = self.create_publisher(JointState, "pma/pressure", qos)
         self.pub_applied = self.create_publisher(JointState, "~/applied_pressure", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(JointState, "pma/pressure_command", self._on_command, qos)
+        self.create_subscription(JointState, "pma/pressure_command", self._on_command,
+                                 control_sub_qos(g("best_effort_qos")))
         self.create_service(Trigger, "~/emergency_stop", self._srv_estop)
         self.create_service(Trigger, "~/reset", self._srv_reset)
         self.create_service(Trigger, "~/zero_imus", self._srv_zero)
@@ -222,7 +224,8 @@ class BridgeNode(Node):
             ok = self.trackers[segment].on_imu(
                 (o.x, o.y, o.z, o.w), (w.x, w.y, w.z), (a.x, a.y, a.z), time.monotonic(),
                 has_orientation=msg.orientation_covariance[0] != -1.0,
-                has_acceleration=msg.linear_acceleration_covariance[0] != -1.0)
+                has_acceleration=msg.linear_acceleration_covariance[0] != -1.0,
+                stamp_ns=msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
             if not ok:
                 self.errors.error(f"imu_{segment}", f"imu {segment} message rejected: "
                                   f"{self.trackers[segment].last_rejection}")
@@ -299,10 +302,19 @@ class BridgeNode(Node):
             return
         sc.new = hu.new = False
         segs, q, qd = self.attitude.solve((sc.r, sc.w, sc.acc), (hu.r, hu.w, hu.acc))
-        stamp = self.get_clock().now().to_msg()
+        stamp = self._measurement_stamp(sc, hu)
         for s, (r, w, acc) in segs.items():
             self.pub_imu[s].publish(self._imu_msg(s, stamp, r, w, acc))
         self.pub_joints.publish(joint_state_msg(JOINT_NAMES, stamp, position=q, velocity=qd))
+
+    def _measurement_stamp(self, sc, hu):
+        """When the attitude was measured: the older of the two IMU messages' stamps (topics
+        mode), so the controller judges the true age of the data; the bridge's clock where a
+        sensor gives none (serial, or a driver that leaves the stamp 0)."""
+        if sc.stamp_ns > 0 and hu.stamp_ns > 0:
+            ns = min(sc.stamp_ns, hu.stamp_ns)
+            return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        return self.get_clock().now().to_msg()
 
     @staticmethod
     def _imu_msg(segment, stamp, r, w, acc) -> Imu:

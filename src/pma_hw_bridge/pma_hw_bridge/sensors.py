@@ -30,6 +30,7 @@ class SensorTracker:
         self.last_rejection = ""
         self.source_error = ""     # e.g. the serial port cannot be opened
         self.new = False           # a new attitude since the caller last cleared it
+        self.stamp_ns = 0          # measurement time of the newest sample (0: not given)
 
     # -------------------------------------------------------------- inputs
     def on_frames(self, frames: Sequence[ahrs.Frame], t: float) -> bool:
@@ -53,8 +54,10 @@ class SensorTracker:
         return got
 
     def on_imu(self, quat_xyzw, angular_velocity, linear_acceleration, t: float,
-               has_orientation: bool = True, has_acceleration: bool = True) -> bool:
-        """A sensor_msgs/Imu's content (orientation x y z w, rad/s, m/s^2)."""
+               has_orientation: bool = True, has_acceleration: bool = True,
+               stamp_ns: int = 0) -> bool:
+        """A sensor_msgs/Imu's content (orientation x y z w, rad/s, m/s^2) and header stamp
+        (ns; 0 if the driver gives none)."""
         q = np.asarray(quat_xyzw, dtype=float)
         w = np.asarray(angular_velocity, dtype=float)
         if not has_orientation:
@@ -72,6 +75,7 @@ class SensorTracker:
         a = np.asarray(linear_acceleration, dtype=float)
         self.acc = a if has_acceleration and a.shape == (3,) and np.all(np.isfinite(a)) else None
         self.t_attitude = self.t_rate = t
+        self.stamp_ns = int(stamp_ns)
         self.samples += 1
         self.new = True
         return True

@@ -6,6 +6,7 @@ import time
 import numpy as np
 import pytest
 import rclpy
+from builtin_interfaces.msg import Time
 from sensor_msgs.msg import Imu
 
 from pma_description.rotations import euler_xyz_to_matrix, imus_from_joint_states, matrix_to_quat
@@ -78,9 +79,10 @@ def test_bad_commands_are_rejected_and_counted(rig_iio):
            (list(good[:5]), rig.names[:5]),                            # missing names
            (list(good) + [1.0], None)]                                 # wrong size
     for k, (p, names) in enumerate(bad):
+        # one at a time: the bridge reads the newest command only (keep last 1)
         rig.command(p, names)
-        rig.command(good)                                              # keep the watchdog fed
         rig.spin(3.0, until=lambda: rig.bridge.commands_rejected == k + 1)
+        rig.command(good)                                              # keep the watchdog fed
     assert dac(rig.iio) == before
     assert rig.bridge.commands_rejected == 4
     rig.spin(3.0, every=lambda: rig.command(good),
@@ -292,6 +294,46 @@ def test_a_bridge_that_fell_behind_publishes_the_newest_sample_not_a_backlog(mod
         assert got, "no joint state after the burst"
         np.testing.assert_allclose(got[-1].position, poses[-1], atol=1e-9)
         assert len(got) <= 2, f"{len(got)} joint states from a backlog of old samples"
+    finally:
+        rig.close()
+
+
+def test_joint_states_carry_the_time_the_gyroscopes_measured(model):
+    # The controller judges the age of a state by its stamp: it must be the measurement's, not
+    # the moment the bridge came round to it. The older of the two sensors' stamps is used.
+    rig = Rig(imu_source="topics", scapula_imu_topic="drv/scapula/imu",
+              humerus_imu_topic="drv/humerus/imu")
+    pubs = [rig.peer.create_publisher(Imu, f"drv/{s}/imu", 10) for s in ("scapula", "humerus")]
+    try:
+        assert rig.spin(5.0, until=lambda: all(p.get_subscription_count() for p in pubs))
+        r1, w1, r2, w2 = imus_from_joint_states(np.full(6, 0.01), np.zeros(6))
+        older, newer = (Time(sec=1000, nanosec=250_000_000), Time(sec=1000, nanosec=252_000_000))
+        pubs[0].publish(imu_msg(r1, w1, newer))
+        pubs[1].publish(imu_msg(r2, w2, older))
+        assert rig.spin(3.0, until=lambda: rig.got["joint_states"])
+        stamp = rig.got["joint_states"][-1].header.stamp
+        assert (stamp.sec, stamp.nanosec) == (1000, 250_000_000)
+    finally:
+        rig.close()
+
+
+def test_a_bridge_that_fell_behind_applies_the_newest_command():
+    # A queue of commands behind a stall is 10 control periods of dead time (measured: 20 ms,
+    # and the loop oscillated): after a stall the newest command counts, not the backlog.
+    rig = Rig(imu_source="none", slew_rate_pa_s=1e9)
+    try:
+        wait_connected(rig)
+        rig.command(np.full(10, 1e5))
+        assert rig.spin(3.0, until=lambda: rig.sup.state == State.RUNNING)
+        rig.got["bridge/applied_pressure"].clear()
+        for k in range(20):                   # a burst while the bridge does not run
+            rig.command(np.full(10, 1e5 + 1e3 * (k + 1)))
+        time.sleep(0.2)
+        rig.spin(0.03)
+        applied = [float(m.effort[0]) for m in rig.got["bridge/applied_pressure"]]
+        backlog = [p for p in applied if 1e5 < p < 1e5 + 2e4]
+        assert applied and applied[-1] == pytest.approx(1e5 + 2e4), applied
+        assert not backlog, f"old commands from the backlog were applied: {backlog}"
     finally:
         rig.close()
 

@@ -25,7 +25,7 @@ from pma_description import JOINT_NAMES, ParameterError, load_params
 from pma_description.ros_common import (MessageError, ParamSpec, ThrottledLogger,
                                         declare_parameters, diagnostic, diagnostic_array,
                                         main_for, make_param_validator,
-                                        named_values, state_pub_qos, state_qos,
+                                        control_sub_qos, named_values, state_pub_qos,
                                         STATE_QOS)
 
 from .imu import SEGMENTS
@@ -127,8 +127,8 @@ class MujocoSim(Node):
         self._busy_max = 0.0
         self._busy_cpu = 0.0                        # ... and CPU s (the rest is waiting)
 
-        qos = state_qos(get("best_effort_qos"))
-        sub_qos, qos = qos, state_pub_qos(get("best_effort_qos"))
+        sub_qos = control_sub_qos(get("best_effort_qos"))
+        qos = state_pub_qos(get("best_effort_qos"))
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", STATE_QOS)
         self.pub_imu = {s: self.create_publisher(Imu, f"imu/{s}", qos) for s in SEGMENTS}
         self.pub_joints = self.create_publisher(JointState, "joint_states", qos)

@@ -126,12 +126,14 @@ def test_realtime_follows_the_wall_clock_and_survives_bad_commands(ros, tmp_path
         nan[2] = np.nan
         inf = good.copy()
         inf[5] = np.inf
-        h.send(nan)
-        h.send(inf)
-        h.send(good[:9], names=MUSCLES[:9])                     # one muscle short
-        h.send(good[:9], names=MUSCLES)                         # names and values differ
-        h.send(good, names=MUSCLES[:9] + ["pma_11"])            # unknown muscle
-        h.send([])                                              # empty
+        # paced: the simulator reads the newest command only (keep last 1, docs/interfaces.md)
+        for values, names in ((nan, MUSCLES), (inf, MUSCLES),
+                              (good[:9], MUSCLES[:9]),          # one muscle short
+                              (good[:9], MUSCLES),              # names and values differ
+                              (good, MUSCLES[:9] + ["pma_11"]),  # unknown muscle
+                              ([], MUSCLES)):                   # empty
+            h.send(values, names=names)
+            h.spin_for(0.02)
         h.spin_for(0.3)
         assert np.allclose(last_pressure(h), good, atol=lsb)    # the last valid one holds
 
@@ -139,7 +141,7 @@ def test_realtime_follows_the_wall_clock_and_survives_bad_commands(ros, tmp_path
         high[3] = 5e6
         h.send(high)
         assert h.spin_until(lambda: abs(last_pressure(h)[3] - 8e5) < 1.0, 5)   # 30 ms lag
-        for _ in range(30):                        # paced: the subscription keeps the last 10
+        for _ in range(30):                        # paced: the subscription keeps the last 1
             h.send(nan)
             h.spin_for(0.01)
         assert h.spin_until(lambda: int(h.diag_values().get("rejected", 0)) >= 36, 5), \
