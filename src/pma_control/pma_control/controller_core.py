@@ -53,6 +53,14 @@ class ControllerConfig:
     # arm starts with an approach of peak speed approach_speed_rad_s (approach.py).
     approach_speed_rad_s: float = 0.25
     approach_threshold_rad: float = 0.0175
+    # A tracking error beyond recover_error_rad (any joint: a valve fault vented the arm, a push,
+    # a stalled link) pauses the reference and approaches, from where the arm is, the point it
+    # paused at, instead of a saturated step of the error (approach.py).
+    recover_error_rad: float = 0.0524
+    # During an approach the gains' natural frequency is scaled by approach_gain_scale (kp by
+    # its square, kd by it): a large error behind the loop's delay otherwise drives the valves
+    # bang-bang into a limit cycle between the stops (measured with 12 ms of added delay).
+    approach_gain_scale: float = 0.5
 
     def validated(self) -> "ControllerConfig":
         if self.law not in LAWS:
@@ -72,6 +80,12 @@ class ControllerConfig:
         if not (math.isfinite(self.approach_threshold_rad) and self.approach_threshold_rad >= 0):
             raise ValueError(f"approach_threshold_rad must be finite and >= 0, got "
                              f"{self.approach_threshold_rad}")
+        if not (math.isfinite(self.approach_gain_scale) and 0 < self.approach_gain_scale <= 1):
+            raise ValueError(f"approach_gain_scale must be in (0, 1], got "
+                             f"{self.approach_gain_scale}")
+        if not (math.isfinite(self.recover_error_rad) and self.recover_error_rad > 0):
+            raise ValueError(f"recover_error_rad must be finite and > 0, got "
+                             f"{self.recover_error_rad}")
         return replace(self, kp=np.asarray(self.kp, float), kd=np.asarray(self.kd, float),
                        ki=np.asarray(self.ki, float),
                        factors=FuzzyFactors(*(np.asarray(v, float) for v in (
@@ -113,6 +127,7 @@ class ControllerCore:
         self.reference: Optional[Trajectory] = None
         self._start: Optional[float] = None
         self.approach: Optional[Approach] = None
+        self._approach_end = -math.inf
         self._begun = False
         self.rejections = Counter()             # inputs refused, by reason
         self.holds = Counter()                  # steps that held the last safe command
@@ -143,6 +158,7 @@ class ControllerCore:
         self.reference = trajectory
         self._start = start_time
         self.approach: Optional[Approach] = None   # decided at its first step (the arm's pose)
+        self._approach_end = -math.inf
         self._begun = False
         self.compensator.reset()
         self.reset_integral()
@@ -159,13 +175,39 @@ class ControllerCore:
         its own start time if that is later): a reference is re-timed, never cut."""
         self._begun = True
         start = t if self._start is None else self._start
-        cfg = self.config
         if needs_approach(q, self.reference.sample(max(t - start, 0.0))[0],
-                          cfg.approach_threshold_rad):
-            self.approach = Approach(q, self.reference.sample(0.0)[0], cfg.approach_speed_rad_s)
+                          self.config.approach_threshold_rad):
+            self._approach_to(t, q, 0.0, not_before=start)
             self.stats["approaches"] += 1
-            start = max(start, t + self.approach.duration)
-        self._start = start
+        else:
+            self._start = start
+
+    def _approach_to(self, t: float, q, t_ref: float, not_before: float = -math.inf) -> None:
+        """Approach from q to the reference's point at t_ref; the reference goes on from t_ref
+        where the approach ends (not before not_before)."""
+        self.approach = Approach(q, self.reference.sample(t_ref)[0],
+                                 self.config.approach_speed_rad_s)
+        self._approach_end = max(t + self.approach.duration, not_before)
+        self._start = self._approach_end - t_ref
+
+    def _desired(self, t: float):
+        if self.approach is not None and t < self._approach_end:
+            return self.approach.sample(t - self._approach_end + self.approach.duration)
+        return self.reference.sample(t - self._start)
+
+    def approach_time_left(self, t: float) -> float:
+        """Seconds until the approach in progress ends (0: none)."""
+        return max(self._approach_end - t, 0.0) if self.approach is not None else 0.0
+
+    def _recover(self, t: float, q) -> None:
+        """The arm is far off: pause the reference, approach the point it paused at."""
+        if self.approach is not None and t < self._approach_end:
+            t_ref = self._approach_end - self._start      # where the approach was heading
+        else:
+            t_ref = min(max(t - self._start, 0.0), self.reference.duration)
+        self._approach_to(t, q, t_ref)
+        self.stats["recoveries"] += 1
+        self.reset_integral()
 
     @property
     def has_reference(self) -> bool:
@@ -202,17 +244,23 @@ class ControllerCore:
             return self.pretension_command(t, q)
         if not self._begun:
             self._begin(t, q)
-        if self.approach is not None and t < self._start:
-            q_d, qd_d, qdd_d = self.approach.sample(t - self._start + self.approach.duration)
-        else:
-            q_d, qd_d, qdd_d = self.reference.sample(t - self._start)
+        q_d, qd_d, qdd_d = self._desired(t)
         e = q_d - q
-        e_dot = qd_d - qd
         cfg = self.config
+        if np.abs(e).max() > cfg.recover_error_rad:
+            self._recover(t, q)
+            q_d, qd_d, qdd_d = self._desired(t)
+            e = q_d - q
+        e_dot = qd_d - qd
+        kp0, kd0 = cfg.kp, cfg.kd
+        if self.approach is not None and t < self._approach_end:
+            # softer during an approach: it is slow, and its error is large (valves saturate)
+            g = cfg.approach_gain_scale
+            kp0, kd0 = kp0 * (g * g), kd0 * g
         if cfg.law == "fuzzy":
-            kp, kd, _, _ = self.tuner.gains(e, e_dot, cfg.kp, cfg.kd)
+            kp, kd, _, _ = self.tuner.gains(e, e_dot, kp0, kd0)
         else:
-            kp, kd = cfg.kp, cfg.kd
+            kp, kd = kp0, kd0
         if self._t_prev is not None and t < self._t_prev:
             # The clock started again (a restarted simulator under use_sim_time, a stepped
             # clock): the integral starts afresh, as the lead filter does at the current command.

@@ -84,6 +84,11 @@ PARAMS = [
               "is re-timed after it)", range=(0.01, 2.0)),
     ParamSpec("approach.threshold_rad", "A reference whose first point is farther than this "
               "(any joint, rad) from the arm starts with an approach", range=(0.0, 1.0)),
+    ParamSpec("approach.gain_scale", "Natural-frequency scale of the gains during an approach "
+              "(kp times its square, kd times it)", range=(0.05, 1.0)),
+    ParamSpec("approach.recover_error_rad", "A tracking error beyond this (any joint, rad) "
+              "pauses the reference and approaches the point it paused at from where the arm is",
+              range=(0.001, 1.0)),
     ParamSpec("pretension_n", "Tension (N) held before a reference and aimed at by the "
               "allocation; 0: the shoulder model's pretension_n", range=(0.0, 1000.0)),
     ParamSpec("allocation_solver", "Muscle force allocation QP solver: active_set (exact, "
@@ -168,7 +173,9 @@ class ControllerNode(Node):
             allocation_solver=p["allocation_solver"],
             ki=np.array(p["ki"], float), integral_limit=float(p["integral_limit"]),
             approach_speed_rad_s=float(p["approach.speed_rad_s"]),
-            approach_threshold_rad=float(p["approach.threshold_rad"]))
+            approach_threshold_rad=float(p["approach.threshold_rad"]),
+            recover_error_rad=float(p["approach.recover_error_rad"]),
+            approach_gain_scale=float(p["approach.gain_scale"]))
 
     def _on_set_parameters(self, params):
         result = make_param_validator(PARAMS)(params)
@@ -322,6 +329,7 @@ class ControllerNode(Node):
                   "allocation_not_converged": core.stats["allocation_not_converged"],
                   "clock_jumps_back": core.stats["clock_jumps_back"],
                   "approaches": core.stats["approaches"],
+                  "recoveries": core.stats["recoveries"],
                   "rejected_total": sum(core.rejections.values())}
         for reason, count in sorted(core.rejections.items()):
             values[f"rejected.{reason}"] = count
@@ -335,9 +343,8 @@ class ControllerNode(Node):
                 "muscles_at_max": [n for n, a in zip(self.muscle_names, cmd.at_max) if a],
                 "pressure_min_pa": float(np.min(cmd.pressures)),
                 "pressure_max_pa": float(np.max(cmd.pressures))})
-        t_ref = None if cmd is None else core.reference_time(cmd.t)
-        if core.approach is not None and t_ref is not None and t_ref < 0:
-            values["approach_s_left"] = -t_ref
+        if cmd is not None and core.approach_time_left(cmd.t) > 0:
+            values["approach_s_left"] = core.approach_time_left(cmd.t)
         if self._reference_parse_s is not None:
             values["reference_parse_ms"] = self._reference_parse_s * 1e3
         if self._step_us:

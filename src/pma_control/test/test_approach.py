@@ -13,9 +13,10 @@ STOPS = np.array([-0.17, 0.19, 0.06, 0.0, 0.25, 0.05])     # where a vented arm 
 
 
 def _core(model, **kw):
-    return ControllerCore(model, ControllerConfig(
-        law="fuzzy", kp=KP, kd=KD, factors=derive_fuzzy_factors(KP, KD), pretension_n=0.0,
-        valve_lag_s=0.03, lag_filter_s=0.005, **kw))
+    base = dict(law="fuzzy", kp=KP, kd=KD, factors=derive_fuzzy_factors(KP, KD),
+                pretension_n=0.0, valve_lag_s=0.03, lag_filter_s=0.005)
+    base.update(kw)
+    return ControllerCore(model, ControllerConfig(**base))
 
 
 def _reference(target):
@@ -106,3 +107,45 @@ def test_bad_approach_settings_are_refused(model):
         _core(model, approach_speed_rad_s=0.0)
     with pytest.raises(ValueError, match="approach_threshold"):
         _core(model, approach_threshold_rad=float("nan"))
+
+
+def test_an_arm_far_off_its_reference_pauses_it_and_approaches_from_where_it_is(model):
+    core = _core(model, law="ctc")
+    ref = _reference(np.full(6, 0.05))
+    core.set_reference(ref)
+    core.step(0.0, np.zeros(6), np.zeros(6))             # at the start: tracking at once
+    assert core.approach is None
+    q_ref = ref.sample(1.0)[0]
+    assert core.step(1.0, q_ref, np.zeros(6)).kp[0] == pytest.approx(800.0)
+    pushed = q_ref + np.r_[0.0, 0.0, 0.0, 0.0, np.radians(5.0), 0.0]   # vented, pushed
+    cmd = core.step(1.002, pushed, np.zeros(6))
+    assert core.stats["recoveries"] == 1
+    # the law aims at where the arm is (no step of the error) with softer gains
+    np.testing.assert_allclose(core.approach.sample(0.0)[0], pushed)
+    assert cmd.kp[0] == pytest.approx(800.0 * 0.25) and cmd.kd[0] == pytest.approx(68.0 * 0.5)
+    # the reference resumes where it paused once the approach has brought the arm back
+    T = core.approach.duration
+    np.testing.assert_allclose(core.approach.sample(T)[0], ref.sample(1.002)[0])
+    assert core.reference_time(1.002 + T) == pytest.approx(1.002)
+    assert core.approach_time_left(1.002) == pytest.approx(T)
+    assert core.step(1.002 + T + 0.01, ref.sample(1.012)[0], np.zeros(6)).kp[0] == \
+        pytest.approx(800.0)
+    assert core.approach_time_left(1.002 + T + 0.01) == 0.0
+
+
+def test_errors_within_the_bound_do_not_recover(model):
+    core = _core(model)
+    ref = _reference(np.full(6, 0.05))
+    core.set_reference(ref)
+    core.step(0.0, ref.sample(0.0)[0], np.zeros(6))
+    for k in range(1, 100):
+        t = 0.02 * k
+        core.step(t, ref.sample(t)[0] + np.radians(2.5), np.zeros(6))   # 2.5 deg off
+    assert core.stats["recoveries"] == 0 and core.approach is None
+
+
+def test_bad_recovery_settings_are_refused(model):
+    with pytest.raises(ValueError, match="recover_error_rad"):
+        _core(model, recover_error_rad=0.0)
+    with pytest.raises(ValueError, match="approach_gain_scale"):
+        _core(model, approach_gain_scale=1.5)

@@ -11,6 +11,7 @@ Runs once pma_sim and pma_control are installed with their executables (colcon b
 """
 
 import os
+import signal
 import time
 from importlib import metadata
 
@@ -19,6 +20,7 @@ import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -55,17 +57,26 @@ def reference(target, duration):
     return msg
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known defect: the loop controller -> bridge -> simulator oscillates between the stops "
-    "(the simulator-only loop is stable in real time and in lockstep); see issue 6's note"))
+def _decoded(raw, field):
+    """(stamp s, values) of raw JointState messages (stored as bytes: decoding 500 Hz streams
+    in the test process would take the CPU the real-time graph needs)."""
+    out = []
+    for data in raw:
+        m = deserialize_message(data, JointState)
+        out.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
+                    np.array(getattr(m, field))))
+    return out
+
+
 def test_controller_drives_the_bridge(tmp_path):
     env = ros_test_env()
-    # The rig's valves lag as the controller's defaults assume (lag_compensation.valve_lag_s):
-    # its lead filter on a lag-free plant would only amplify. Until the controller runs the
-    # bridge vents the valves and the arm rests on its stops. Every node runs on the
-    # simulator's clock, as on a rig every node runs on one clock: stamps are compared.
+    # The rig's valves lag as the controller's defaults assume (lag_compensation.valve_lag_s),
+    # its joints have friction, its ball joints stops. Until the controller runs the bridge
+    # vents the valves and the arm falls onto its stops. Every node runs on the simulator's
+    # clock, as on a rig every node runs on one clock: stamps are compared.
     plant = tmp_path / "rig_valves.yaml"
-    plant.write_text("valve_time_constant_s: 0.03\nvalve_delay_s: 0.005\njoint_stop_rad: 0.25\n")
+    plant.write_text("valve_time_constant_s: 0.03\nvalve_delay_s: 0.005\njoint_stop_rad: 0.25\n"
+                     "joint_viscous_friction: 0.05\njoint_coulomb_friction: 0.05\n")
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     params = load_params()
     procs = [
@@ -83,15 +94,13 @@ def test_controller_drives_the_bridge(tmp_path):
     node = rclpy.create_node("closed_loop_test", context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
-    truth, seen, applied, states = [], [], [], []
-    node.create_subscription(JointState, "sim/ground_truth/joint_states",
-                             lambda m: truth.append(np.array(m.position)), STATE_QOS)
-    node.create_subscription(JointState, "joint_states",
-                             lambda m: seen.append(np.array(m.position)), STATE_QOS)
-    node.create_subscription(JointState, "bridge/applied_pressure",
-                             lambda m: applied.append(np.array(m.effort)), STATE_QOS)
-    node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: states.extend(
-        s.message for s in m.status if s.name == "bridge: valves"), 10)
+    raw = {"truth": [], "seen": [], "applied": []}
+    for key, topic in (("truth", "sim/ground_truth/joint_states"), ("seen", "joint_states"),
+                       ("applied", "bridge/applied_pressure")):
+        node.create_subscription(JointState, topic, raw[key].append, STATE_QOS, raw=True)
+    diag = {}
+    node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diag.update(
+        {s.name: (s.message, {kv.key: kv.value for kv in s.values}) for s in m.status}), 10)
     pub = node.create_publisher(JointTrajectory, "reference_trajectory", LATCHED_QOS)
 
     def spin(seconds, until=None):
@@ -104,21 +113,51 @@ def test_controller_drives_the_bridge(tmp_path):
                 return True
         return until is None
 
-    try:
-        assert spin(30.0, until=lambda: len(seen) > 20 and len(applied) > 20), \
-            "\n".join(o.text()[-2000:] for o in outs)
-        target = np.radians([3.0, -3.0, 2.0, 4.0, -4.0, 3.0])
+    def last_truth():
+        return _decoded(raw["truth"][-1:], "position")[0][1]
+
+    def settled():
+        # the controller holds the pretension and the arm rests (on its stops)
+        if "controller" not in str(diag) or len(raw["truth"]) < 200:
+            return False
+        q = np.array([v for _, v in _decoded(raw["truth"][-100:], "position")])
+        return np.ptp(q, axis=0).max() < np.radians(0.05)
+
+    def track(target, seconds):
+        """Publish a 2 s smoothstep from home to target; spin; the arm's final pose."""
         pub.publish(reference(target, 2.0))
-        spin(5.0)
-        # The controller only heard the bridge; the bridge's joint states are the truth.
-        assert np.abs(seen[-1] - truth[-1]).max() < np.radians(0.2), (
-            np.degrees(np.array(truth[::max(1, len(truth) // 12)])).round(1))
-        assert np.abs(truth[-1] - target).max() < np.radians(1.0), np.degrees(truth[-1])
+        spin(seconds)
+        return last_truth()
+
+    try:
+        # As on the rig: the graph is up, the arm rests where the vented valves left it.
+        assert spin(60.0, until=settled), "\n".join(o.text()[-2000:] for o in outs)
+        start = last_truth()
+        assert np.abs(start).max() > np.radians(5.0), np.degrees(start)   # on the stops
+        target = np.radians([3.0, -3.0, 2.0, 4.0, -4.0, 3.0])
+        # The controller approaches the reference's first point from the stops (up to 14 deg,
+        # about 1.8 s at 0.25 rad/s), then tracks it (2 s) and settles.
+        final = track(target, 7.0)
+        assert np.abs(final - target).max() < np.radians(1.0), (
+            np.degrees(final), {k: v for k, v in diag.items() if "controller" in k})
+        values = diag["pma_control/controller"][1]
+        assert int(values["approaches"]) == 1, values
+        # The controller only heard the bridge; the bridge's joint states are the truth at the
+        # times they were measured.
+        truth = dict(_decoded(raw["truth"], "position"))
+        seen = [(t, q) for t, q in _decoded(raw["seen"], "position") if t in truth]
+        assert len(seen) > 50, (len(seen), len(raw["seen"]), len(truth))
+        diffs = np.array([np.abs(q - truth[t]).max() for t, q in seen])
+        # the same samples (a pair of sensor samples 2 ms apart, where one was superseded)
+        assert np.median(diffs) < 1e-9 and diffs.max() < np.radians(0.5), np.degrees(diffs.max())
+        applied = [p for _, p in _decoded(raw["applied"], "effort")]
         assert all(np.all(a >= 0) and np.all(a <= params.p_max_pa) for a in applied)
-        assert states and states[-1].startswith("RUNNING"), states[-5:]
+        assert diag["bridge: valves"][0].startswith("RUNNING"), diag["bridge: valves"]
     finally:
         for p in procs:
-            p.terminate()
+            if p.poll() is None:
+                os.kill(p.pid, signal.SIGCONT)
+                p.terminate()
         for p in procs:
             try:
                 p.wait(10.0)

@@ -1,0 +1,65 @@
+"""The controller's configuration from its parameters: one mapping for the node, the benchmark and
+in-process closed loops, so that they all run exactly the defaults in config/controller.yaml.
+
+    cfg = default_config(law="ctc")            # controller.yaml, with overrides
+    cfg = config_from_params(flat)             # flat: {"kp": [...], "fuzzy.ke": [...], ...}
+No rclpy import.
+"""
+
+from typing import Optional
+
+import numpy as np
+import yaml
+
+from pma_description.paths import package_file
+
+from .controller_core import ControllerConfig
+from .laws import FuzzyFactors
+
+_FUZZY = ("fuzzy.ke", "fuzzy.kec", "fuzzy.sp", "fuzzy.sd")
+
+
+def flatten(params: dict, prefix: str = "") -> dict:
+    """{"fuzzy": {"ke": x}} -> {"fuzzy.ke": x}, as ROS 2 names nested parameters."""
+    out = {}
+    for key, value in params.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def default_params(path: Optional[str] = None) -> dict:
+    """The controller node's parameters in controller.yaml (installed, else the source tree)."""
+    path = path or package_file("pma_control", "config", "controller.yaml")
+    with open(path, encoding="utf-8") as f:
+        return flatten(yaml.safe_load(f)["controller"]["ros__parameters"])
+
+
+def config_from_params(p: dict) -> ControllerConfig:
+    """ControllerConfig of flat parameters (the node's names); raises ValueError if invalid."""
+    return ControllerConfig(
+        law=p["law"], kp=np.array(p["kp"], float), kd=np.array(p["kd"], float),
+        factors=FuzzyFactors(*(np.array(p[n], float) for n in _FUZZY)),
+        pretension_n=float(p["pretension_n"]),
+        valve_lag_s=float(p["lag_compensation.valve_lag_s"]),
+        lag_filter_s=float(p["lag_compensation.filter_s"]),
+        allocation_solver=p["allocation_solver"],
+        ki=np.array(p["ki"], float), integral_limit=float(p["integral_limit"]),
+        approach_speed_rad_s=float(p["approach.speed_rad_s"]),
+        approach_threshold_rad=float(p["approach.threshold_rad"]),
+        recover_error_rad=float(p["approach.recover_error_rad"]),
+        approach_gain_scale=float(p["approach.gain_scale"])).validated()
+
+
+def default_config(**overrides) -> ControllerConfig:
+    """The defaults of config/controller.yaml, with parameters overridden by their flat names
+    (dots as underscores are not accepted: pass {"approach.gain_scale": 1.0} via **{...})."""
+    p = default_params()
+    unknown = set(overrides) - set(p)
+    if unknown:
+        raise KeyError(f"unknown controller parameters: {sorted(unknown)}")
+    p.update(overrides)
+    return config_from_params(p)
