@@ -199,6 +199,12 @@ def run_graph(out_dir: str, name: str, params_file: str, sim_time_s: float, time
     return bag
 
 
+def retimings(diagnostics: dict) -> dict:
+    """How often the controller re-timed its reference, from its last diagnostics values."""
+    ctrl = diagnostics.get("pma_control/controller", {})
+    return {k: int(ctrl.get(k, 0)) for k in ("approaches", "recoveries")}
+
+
 def evaluate(bag: str, model: ShoulderModel, lead_in_s: float) -> (dict, dict):
     """Metrics and plotted series of one run, from its bag alone."""
     from pma_control.reference import trajectory_from_points
@@ -212,6 +218,12 @@ def evaluate(bag: str, model: ShoulderModel, lead_in_s: float) -> (dict, dict):
     if len(s.t_cmd) == 0:
         raise ExperimentError(f"{bag}: no pressure commands recorded")
     t0 = float(s.t_cmd[0])          # lockstep: the controller's first step starts the reference
+    # ... unless the controller re-timed it (an approach to its start, a recovery): then the
+    # reference's times are not the run's, and no figure may be computed from them.
+    retimed = retimings(s.diagnostics)
+    if any(retimed.values()):
+        raise ExperimentError(f"{bag}: the controller re-timed the reference ({retimed}): the "
+                              "arm was not at the reference (diagnostics of the run)")
     # Ground-truth joints and end point are published with the same stamp each step: pair them
     # by stamp, so a sample missing from the bag is skipped, never paired with another time.
     end_by_stamp = {round(tt * 1e9): p for tt, p in zip(s.t_end, s.p_end)}

@@ -63,3 +63,10 @@ def test_bad_arguments_fail_before_anything_runs(tmp_path):
     res = _run(["--out", str(ro / "sub")], env)
     assert res.returncode == 2 and "not writable" in res.stderr
     assert not os.path.exists(tmp_path / "o" / "results.json")
+
+
+def test_a_re_timed_reference_is_seen_in_the_diagnostics():
+    from pma_bringup.experiment import retimings
+    assert retimings({}) == {"approaches": 0, "recoveries": 0}
+    diag = {"pma_control/controller": {"approaches": "0", "recoveries": "2", "steps": "9"}}
+    assert retimings(diag) == {"approaches": 0, "recoveries": 2}
