@@ -29,13 +29,14 @@ def _reference():
     return Trajectory.from_arrays(t, np.outer(3 * s ** 2 - 2 * s ** 3, TARGET))
 
 
-def run(delay_s, vent_s, gain_scale=None, seconds=9.0):
+def run(delay_s, vent_s, gain_scale=None, seconds=9.0, plant_keys=None):
     """Track, vent the valves for vent_s at 3 s, go on; (final |q - target| max, core)."""
     model = ShoulderModel.load()
     over = {} if gain_scale is None else {"approach.gain_scale": gain_scale}
     core = ControllerCore(model, default_config(**over))
     p0 = model.muscle_pressure(np.full(model.n_muscles, model.params.pretension_n), np.zeros(6))
-    plant = Plant(model.params, parse_plant(RIG), 1000.0, p0)
+    plant = Plant(model.params, parse_plant(RIG if plant_keys is None else plant_keys), 1000.0,
+                  p0)
     core.set_reference(_reference())
     lag = int(round(delay_s / PERIOD))
     states = []
@@ -61,3 +62,16 @@ def test_full_gains_during_the_approach_enter_a_limit_cycle():
     assert err > np.radians(5.0), (np.degrees(err), dict(core.stats))
     err, core = run(0.012, vent_s=0.3)
     assert err < np.radians(1.0), (np.degrees(err), dict(core.stats))
+
+
+def test_delay_margin_of_the_defaults():
+    # The README's figures: with the rig's joint friction the default loop holds 12 ms of added
+    # delay; without any friction (valve lag only) 8 ms already make it diverge.
+    err, core = run(0.012, vent_s=0.0, seconds=5.0)
+    assert err < np.radians(1.0) and core.stats["recoveries"] == 0, np.degrees(err)
+    frictionless = {"valve_time_constant_s": 0.03, "valve_delay_s": 0.005, "joint_stop_rad": 0.25}
+    err, core = run(0.008, vent_s=0.0, seconds=5.0, plant_keys=frictionless)
+    assert err > np.radians(5.0) or core.stats["recoveries"] > 10, (np.degrees(err),
+                                                                     dict(core.stats))
+    err, core = run(0.0, vent_s=0.0, seconds=5.0, plant_keys=frictionless)
+    assert err < np.radians(1.0), np.degrees(err)
