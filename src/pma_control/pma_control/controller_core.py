@@ -129,6 +129,7 @@ class ControllerCore:
         self.approach: Optional[Approach] = None
         self._approach_end = -math.inf
         self._begun = False
+        self._t_last: Optional[float] = None   # time of the last tracking step (any reference)
         self.rejections = Counter()             # inputs refused, by reason
         self.holds = Counter()                  # steps that held the last safe command
         self.stats = Counter()                  # steps, saturated steps per hinge, holds
@@ -242,6 +243,12 @@ class ControllerCore:
             return self.hold(t, reason)
         if self.reference is None:
             return self.pretension_command(t, q)
+        if self._t_last is not None and t < self._t_last:
+            # The clock started again (a restarted simulator under use_sim_time, a stepped
+            # clock): the integral starts afresh, as the lead filter does at the current command.
+            self.stats["clock_jumps_back"] += 1
+            self.reset_integral()
+        self._t_last = t
         if not self._begun:
             self._begin(t, q)
         q_d, qd_d, qdd_d = self._desired(t)
@@ -261,11 +268,6 @@ class ControllerCore:
             kp, kd, _, _ = self.tuner.gains(e, e_dot, kp0, kd0)
         else:
             kp, kd = kp0, kd0
-        if self._t_prev is not None and t < self._t_prev:
-            # The clock started again (a restarted simulator under use_sim_time, a stepped
-            # clock): the integral starts afresh, as the lead filter does at the current command.
-            self.stats["clock_jumps_back"] += 1
-            self.reset_integral()
         # Integral of e over the step just ended (held at its bound, frozen while saturated).
         dt = 0.0 if self._t_prev is None else min(t - self._t_prev, 0.05)
         self._t_prev = t
