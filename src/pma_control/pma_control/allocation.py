@@ -45,13 +45,17 @@ class QPResult:
         return bool(self.residual @ self.residual > SATURATION_TOL_NM ** 2)
 
 
-def _solve3(m, b, i=0):
+def _solve3(m, b, i=0, rows=None, vec=None):
     """Solve the symmetric positive definite 3x3 block m[i:i+3, i:i+3] x = b[i:i+3] by
     cofactors (a quarter of np.linalg.solve's cost at this size) as a tuple; LU with pivoting
-    when the block is nearly singular."""
-    r0, r1, r2 = m[i:i + 3, i:i + 3].tolist()
-    a11, a12, a13 = r0
-    a22, a23, a33 = r1[1], r1[2], r2[2]
+    when the block is nearly singular. rows, vec: m.tolist() and b.tolist() if at hand."""
+    if rows is None:
+        rows, vec, i0 = m[i:i + 3, i:i + 3].tolist(), b[i:i + 3].tolist(), 0
+    else:
+        i0 = i
+    r0, r1, r2 = rows[i0], rows[i0 + 1], rows[i0 + 2]
+    a11, a12, a13 = r0[i0], r0[i0 + 1], r0[i0 + 2]
+    a22, a23, a33 = r1[i0 + 1], r1[i0 + 2], r2[i0 + 2]
     c11 = a22 * a33 - a23 * a23
     c12 = a13 * a23 - a12 * a33
     c13 = a12 * a23 - a13 * a22
@@ -61,7 +65,7 @@ def _solve3(m, b, i=0):
     c22 = a11 * a33 - a13 * a13
     c23 = a12 * a13 - a11 * a23
     c33 = a11 * a22 - a12 * a12
-    x, y, z = b[i:i + 3].tolist()
+    x, y, z = vec[i0], vec[i0 + 1], vec[i0 + 2]
     inv = 1.0 / det
     return ((c11 * x + c12 * y + c13 * z) * inv, (c12 * x + c22 * y + c23 * z) * inv,
             (c13 * x + c23 * y + c33 * z) * inv)
@@ -80,20 +84,23 @@ class ActiveSetQP:
         self._eps_diag = np.diag(self.eps)
         self.max_iter = max_iter or 4 * n + 8
         self.state = np.zeros(n, dtype=np.int8)     # -1 at lower, +1 at upper, 0 free
+        self._at_bound = False                      # self.state.any()
 
     def reset(self) -> None:
         self.state[:] = 0
+        self._at_bound = False
 
     def _dual(self, mat, rhs):
+        rows, vec = mat.tolist(), rhs.tolist()
         out = []
         for i in range(0, self.m, 3):
-            out.extend(_solve3(mat, rhs, i))
+            out.extend(_solve3(mat, rhs, i, rows, vec))
         return np.array(out)
 
     def solve(self, a, tau, lower, upper, target, state=None) -> QPResult:
         pinned = lower >= upper                     # a muscle without reach stays at F_max
-        any_pinned = bool(pinned.any())
-        if state is None and not any_pinned and not self.state.any():
+        any_pinned = bool(np.logical_or.reduce(pinned))
+        if state is None and not any_pinned and not self._at_bound:
             # the usual control step: nothing was at a bound; if nothing is now, one solve
             lam = self._dual(a @ a.T + self._eps_diag, tau - a @ target)
             x = target + a.T @ lam
@@ -150,6 +157,7 @@ class ActiveSetQP:
                 else:
                     s[idx], x[idx] = 1, upper[idx]
         self.state = s
+        self._at_bound = bool(s.any())
         return QPResult(x, tau - a @ x, it, converged)
 
 

@@ -8,6 +8,10 @@
   Baselines of the same run: a bare computed-torque law (Pinocchio crba + nonLinearEffects and
   the matrix product, about the least any such controller does) and one small numpy ufunc call
   (the unit of Python overhead on this machine).
+- Breakdown of the fuzzy step: each part called on its own on the same states (reference
+  sample, fuzzy tuning, Pinocchio M and h, muscle kinematics and force law, allocation,
+  pressures with the lead filter); the rest of the step (input checks, integral, torque,
+  command) is the difference to the whole.
 - Fuzzy inference for six joints against scikit-fuzzy's ControlSystemSimulation.compute on the
   same inputs (one compute per joint, the same two-output rule base). Goal: >= 1000x.
 """
@@ -81,6 +85,57 @@ def step_timing(model, law="fuzzy", solver="active_set", steps=4000, seed=0):
         cpu[k] = thread() - c0
     assert cmd.status == "track"
     return _percentiles(times) + (_percentiles(cpu)[0],)
+
+
+def step_parts(model, steps=2000, seed=0) -> dict:
+    """Median time (us) of each part of a fuzzy step, each called on its own along the bench's
+    states, interleaved with whole steps (of a second core) so that both see the same load; the
+    rest of the step (input checks, integral, torque, command) is the whole minus the parts."""
+    core, whole = _core(model, "fuzzy", "active_set"), _core(model, "fuzzy", "active_set")
+    traj = _trajectory()
+    whole.set_reference(traj, 0.0)
+    rng = np.random.default_rng(seed)
+    noise = rng.normal(scale=math.radians(0.3), size=(steps, 6))
+    ts = [k * 0.002 for k in range(steps)]
+    desired = [traj.sample(t) for t in ts]
+    qs = [d[0] + n for d, n in zip(desired, noise)]
+    qds = [d[1] for d in desired]
+    cfg, pm, pd = core.config, core._pin_model, core._pin_data
+    states = [core.muscles.evaluate(q) for q in qs]
+    torques = []
+    for (q_d, qd_d, qdd_d), q, qd in zip(desired, qs, qds):
+        kp, kd, _, _ = core.tuner.gains(q_d - q, qd_d - qd, cfg.kp, cfg.kd)
+        torques.append(core._crba(pm, pd, q) @ (qdd_d + kd * (qd_d - qd) + kp * (q_d - q))
+                       + core._nle(pm, pd, q, qd))
+    allocs = [core.allocator.allocate(tau, st) for tau, st in zip(torques, states)]
+
+    def pressures(k):
+        st = states[k]
+        return core._clamp(core.compensator.apply(ts[k], core.muscles.pressures(
+            allocs[k].tensions, st.contractions, st.shape)))
+
+    parts = {
+        "reference_sample": lambda k: traj.sample(ts[k]),
+        "fuzzy_tuning": lambda k: core.tuner.gains(desired[k][0] - qs[k], desired[k][1] - qds[k],
+                                                   cfg.kp, cfg.kd),
+        "pinocchio_M_h": lambda k: (core._crba(pm, pd, qs[k]), core._nle(pm, pd, qs[k], qds[k])),
+        "muscles_evaluate": lambda k: core.muscles.evaluate(qs[k]),
+        "allocation": lambda k: core.allocator.allocate(torques[k], states[k]),
+        "pressures_lead_filter": pressures,
+        "step": lambda k: whole.step(ts[k], qs[k], qds[k]),
+    }
+    clock = time.perf_counter
+    times = np.empty((steps, len(parts)))
+    for k in range(steps):
+        for j, part in enumerate(parts.values()):
+            t0 = clock()
+            part(k)
+            times[k, j] = clock() - t0
+    med = dict(zip(parts, np.median(times[steps // 10:], axis=0) * 1e6))   # after a warm-up
+    step = med.pop("step")
+    med["rest_of_step"] = step - sum(med.values())
+    med["step"] = step
+    return {k: float(v) for k, v in med.items()}
 
 
 def baselines(model, n=20000):
@@ -172,6 +227,8 @@ def bench() -> dict:
         key = f"step_{law}_{solver}"
         out[key + "_us_median"], out[key + "_us_p99"], out[key + "_cpu_us_median"] = \
             med, p99, cpu
+    parts = step_parts(model)
+    out.update({f"part_{k}_us_median": v for k, v in parts.items()})
     out.update(fuzzy_vs_skfuzzy())
     med = out["step_fuzzy_active_set_us_median"]
     out["step_in_ufunc_calls"] = med / ufunc_us
@@ -183,6 +240,9 @@ def bench() -> dict:
               f"p99 {out[key + '_us_p99']:7.1f} us (thread CPU median "
               f"{out[key + '_cpu_us_median']:.1f} us)")
     print(f"  goal median < 100 us: {'met' if med < 100 else 'NOT met'} ({med:.1f} us)")
+    print("  fuzzy step part by part (medians, each called on its own, interleaved with whole "
+          "steps): " + ", ".join(f"{k.replace('_', ' ')} {v:.1f}" for k, v in parts.items())
+          + " us")
     print(f"  baselines: bare CTC law (Pinocchio) {ctc_law_us:.1f} us "
           f"(step = {med / ctc_law_us:.1f}x), one numpy ufunc {ufunc_us:.2f} us "
           f"(step = {med / ufunc_us:.0f} ufunc calls)")

@@ -30,6 +30,8 @@ from .reference import Trajectory
 #: Joint states beyond these are rejected as physically impossible (the shoulder's box is ~12 deg).
 MAX_ABS_ANGLE_RAD = math.pi
 MAX_ABS_RATE_RAD_S = 50.0
+_ANGLE_OK = MAX_ABS_ANGLE_RAD.__ge__        # False for NaN, inf and out-of-range values
+_RATE_OK = MAX_ABS_RATE_RAD_S.__ge__
 LAWS = ("ctc", "fuzzy")
 
 
@@ -223,7 +225,7 @@ class ControllerCore:
         if q.shape != (6,) or qd.shape != (6,):
             return "wrong_size"
         # one comparison each catches NaN (compares False), inf and out-of-range values
-        if np.abs(q).max() <= MAX_ABS_ANGLE_RAD and np.abs(qd).max() <= MAX_ABS_RATE_RAD_S:
+        if all(map(_ANGLE_OK, map(abs, q.tolist()))) and all(map(_RATE_OK, map(abs, qd.tolist()))):
             return None
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
             return "non_finite"
@@ -273,18 +275,18 @@ class ControllerCore:
         self._t_prev = t
         if dt > 0.0 and not self._saturated_last:
             lim = cfg.integral_limit
-            self.integral = np.clip(self.integral + e * dt, -lim, lim)
+            self.integral = np.minimum(np.maximum(self.integral + e * dt, -lim), lim)
         mass = self._crba(self._pin_model, self._pin_data, q)
         bias = self._nle(self._pin_model, self._pin_data, q, qd)
         # Eq. 20 / Eq. 25, plus the integral term (zero with ki = 0: the paper's laws)
         torque = mass @ (qdd_d + kd * e_dot + kp * e + cfg.ki * self.integral) + bias
-        if not np.isfinite(torque).all():
+        if not math.isfinite(torque.sum()):         # NaN or inf (or a sum beyond 1e308)
             return self.hold(t, "non_finite_torque")
         state = self.muscles.evaluate(q)
         alloc = self.allocator.allocate(torque, state)
         # the valves' lag is cancelled on what they receive: the pressures
         pressures = self.compensator.apply(
-            t, self.muscles.pressures(alloc.tensions, state.contractions))
+            t, self.muscles.pressures(alloc.tensions, state.contractions, state.shape))
         pressures = self._clamp(pressures)
         self.stats["steps"] += 1
         sat1, sat2 = alloc.saturated
@@ -307,7 +309,8 @@ class ControllerCore:
         lower, upper = self.allocator.bounds(state.f_max)
         tensions = np.minimum(np.maximum(self.allocator.f_pre, lower), upper)
         torque = state.torque_map @ tensions
-        pressures = self._clamp(self.muscles.pressures(tensions, state.contractions))
+        pressures = self._clamp(self.muscles.pressures(tensions, state.contractions,
+                                                       state.shape))
         cmd = Command(t, "pretension", torque, tensions, pressures, self.config.kp,
                       self.config.kd)
         self.last_safe = cmd

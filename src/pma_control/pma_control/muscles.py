@@ -3,12 +3,21 @@
 ShoulderModel (pma_description) computes the muscle lengths (Eq. 2-3) and the torque map -J^T
 (Eq. 7) in one fused pass (`muscle_geometry`, the unchecked form of `muscle_state`), the
 contractions (`contractions_from_lengths`) and holds the force law (TonduLopez). This module
-bundles what allocation and pressure conversion need at one configuration and evaluates the
-force law once per muscle type, so nothing of the muscle model is computed here.
-test_muscles.py checks every output against ShoulderModel's methods at random configurations.
+bundles what allocation and pressure conversion need at one configuration.
+
+The force law is evaluated once per step: its shape F/P at the step's contractions gives F_max
+and, again, the pressures of the allocated tensions (P = F / shape). `shape` is TonduLopez.shape
+with the law's derived constants (its area and zero-force contraction, from its own methods)
+taken once instead of at every call: the same operations, equal to the last bit. The pressures
+of finite tensions where every muscle can pull are F / shape clamped to [0, p_max], as
+TonduLopez.pressure computes them; anything else goes through TonduLopez.pressure itself.
+test_muscles.py checks every output against ShoulderModel's methods and the law, bit for bit
+where the operations are the same.
 """
 
 from dataclasses import dataclass
+
+import math
 
 import numpy as np
 
@@ -20,8 +29,15 @@ class MuscleState:
     lengths: np.ndarray        # (10,) attachment distances, m
     contractions: np.ndarray   # (10,) contraction ratio of the active part
     torque_map: np.ndarray     # (6, 10) A with joint torque = A @ F (= -J^T), block diagonal
-    torque_maps: tuple         # its two diagonal blocks A_h (3, n_h) (views)
     f_max: np.ndarray          # (10,) force at p_max at the current length, N
+    shape: np.ndarray          # (10,) the force law's F / P at the current length, N/Pa
+    split: int                 # muscles of hinge 1 (the first block of the torque map)
+
+    @property
+    def torque_maps(self) -> tuple:
+        """The torque map's two diagonal blocks A_h (3, n_h) (views)."""
+        k = self.split
+        return self.torque_map[:3, :k], self.torque_map[3:, k:]
 
 
 class MuscleEvaluator:
@@ -40,25 +56,41 @@ class MuscleEvaluator:
             groups.setdefault(m.type.force_model, []).append(i)
         self._groups = [(law, np.array(idx)) for law, idx in groups.items()]
         self._single_law = self._groups[0][0] if len(self._groups) == 1 else None
+        # per group: (a, k, b, area, zero-force contraction, index), derived by the law itself
+        self._constants = [(law.a, law.k, law.b, law.area_m2, law.zero_force_contraction(), idx)
+                           for law, idx in self._groups]
 
     def evaluate(self, q) -> MuscleState:
         """q: 6 finite joint angles (rad), validated by the caller."""
         lengths, full = self.model.muscle_geometry(q)
         eps = self.model.contractions_from_lengths(lengths)
-        k = self._split
-        return MuscleState(lengths, eps, full, (full[:3, :k], full[3:, k:]),
-                           self.max_forces(eps))
+        shape = self.shape(eps)
+        return MuscleState(lengths, eps, full, self.p_max * shape, shape, self._split)
 
-    def max_forces(self, eps) -> np.ndarray:
+    def shape(self, eps) -> np.ndarray:
+        """TonduLopez.shape of every muscle's law at contractions eps (N/Pa)."""
         if self._single_law is not None:
-            return self.p_max * self._single_law.shape(eps)
+            a, k, b, area, zero, _ = self._constants[0]
+            return area * np.where(eps < zero, np.maximum(a * (1.0 - k * eps) ** 2 - b, 0.0),
+                                   0.0)
         out = np.empty(self.n)
-        for law, idx in self._groups:
-            out[idx] = self.p_max[idx] * law.shape(eps[idx])
+        for a, k, b, area, zero, idx in self._constants:
+            e = eps[idx]
+            out[idx] = area * np.where(e < zero, np.maximum(a * (1.0 - k * e) ** 2 - b, 0.0),
+                                       0.0)
         return out
 
-    def pressures(self, tensions, eps) -> np.ndarray:
-        """P(F, L) of the model's force law, clamped to [0, p_max] per muscle (Pa)."""
+    def max_forces(self, eps) -> np.ndarray:
+        return self.p_max * self.shape(eps)
+
+    def pressures(self, tensions, eps, shape=None) -> np.ndarray:
+        """P(F, L) of the model's force law, clamped to [0, p_max] per muscle (Pa); shape: the
+        law's shape at eps if known (MuscleState.shape)."""
+        if shape is None:
+            shape = self.shape(eps)
+        # every muscle can pull (NaN fails too) and every tension is finite (or sums beyond 1e308)
+        if np.minimum.reduce(shape) > 0.0 and math.isfinite(np.add.reduce(tensions)):
+            return np.minimum(np.maximum(tensions / shape, 0.0), self.p_max)
         if self._single_law is not None:
             return self._single_law.pressure(tensions, eps, self.p_max)
         out = np.empty(self.n)

@@ -7,6 +7,7 @@ points without them) are estimated by finite differences (numpy.gradient) of the
 """
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass
 from typing import Optional, Sequence
 
@@ -30,6 +31,10 @@ class Trajectory:
     velocities: np.ndarray      # (N, n) rad/s
     accelerations: np.ndarray   # (N, n) rad/s^2
     segments: np.ndarray = None  # (N-1, 6, n): p0 v0 p1 v1 a0 a1 of each interval
+
+    def __post_init__(self):
+        # the times as Python floats: sample() finds its interval with bisect
+        object.__setattr__(self, "_times", self.times.tolist())
 
     @classmethod
     def from_arrays(cls, times, positions, velocities=None, accelerations=None) -> "Trajectory":
@@ -56,27 +61,27 @@ class Trajectory:
 
     def sample(self, t: float):
         """(q_d, qd_d, qdd_d) at time t from the start."""
-        times = self.times
+        times = self._times
         if t < times[0]:
             zero = np.zeros_like(self.positions[0])
             return self.positions[0], zero, zero
         if t >= times[-1]:
             zero = np.zeros_like(self.positions[-1])
             return self.positions[-1], zero, zero
-        i = int(np.searchsorted(times, t, side="right")) - 1
-        t0 = float(times[i])
-        h = float(times[i + 1]) - t0
+        i = bisect_right(times, t) - 1
+        t0 = times[i]
+        h = times[i + 1] - t0
         s = (t - t0) / h
         s2 = s * s
         s3 = s2 * s
         d = (6 * s2 - 6 * s) / h
         # rows: Hermite basis (q), its derivative (qd), linear weights (qdd) on p0 v0 p1 v1 a0 a1
-        basis = np.array(((2 * s3 - 3 * s2 + 1, (s3 - 2 * s2 + s) * h, 3 * s2 - 2 * s3,
-                           (s3 - s2) * h, 0.0, 0.0),
-                          (d, 3 * s2 - 4 * s + 1, -d, 3 * s2 - 2 * s, 0.0, 0.0),
-                          (0.0, 0.0, 0.0, 0.0, 1.0 - s, s)))
-        q, qd, qdd = basis @ self.segments[i]
-        return q, qd, qdd
+        basis = np.array((2 * s3 - 3 * s2 + 1, (s3 - 2 * s2 + s) * h, 3 * s2 - 2 * s3,
+                          (s3 - s2) * h, 0.0, 0.0,
+                          d, 3 * s2 - 4 * s + 1, -d, 3 * s2 - 2 * s, 0.0, 0.0,
+                          0.0, 0.0, 0.0, 0.0, 1.0 - s, s)).reshape(3, 6)
+        out = basis @ self.segments[i]
+        return out[0], out[1], out[2]
 
 
 def _shaped(values, shape, what) -> np.ndarray:

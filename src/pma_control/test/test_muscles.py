@@ -29,3 +29,34 @@ def test_torque_map_blocks_are_views_of_the_hinges(model):
     assert a1.shape == (3, 4) and a2.shape == (3, 6)
     assert np.all(st.torque_map[:3, 4:] == 0) and np.all(st.torque_map[3:, :4] == 0)
     np.testing.assert_array_equal(st.torque_map[:3, :4], a1)
+
+
+def test_force_law_is_the_models_to_the_last_bit(model, rng):
+    """shape and pressures evaluate the shoulder's TonduLopez law with its constants taken
+    once: the same operations, the same bits, over and beyond the working range and for
+    tensions the law must clamp (negative, NaN, inf, beyond reach)."""
+    ev = MuscleEvaluator(model)
+    law = model.params.muscles[0].type.force_model
+    zero = law.zero_force_contraction()
+    for _ in range(200):
+        eps = rng.uniform(-0.1, 0.35, model.n_muscles)
+        eps[rng.integers(model.n_muscles)] = zero          # exactly at the zero-force point
+        np.testing.assert_array_equal(ev.shape(eps), law.shape(eps))
+        f = rng.uniform(-100, 2000, model.n_muscles)
+        for bad in (np.nan, np.inf, -np.inf):
+            if rng.random() < 0.2:
+                f[rng.integers(model.n_muscles)] = bad
+        np.testing.assert_array_equal(ev.pressures(f, eps, ev.shape(eps)),
+                                      law.pressure(f, eps, ev.p_max))
+        np.testing.assert_array_equal(ev.pressures(f, eps), law.pressure(f, eps, ev.p_max))
+
+
+def test_state_carries_the_law_at_its_length(model):
+    ev = MuscleEvaluator(model)
+    q = np.full(6, 0.05)
+    st = ev.evaluate(q)
+    np.testing.assert_array_equal(st.shape, ev.shape(st.contractions))
+    np.testing.assert_array_equal(st.f_max, ev.p_max * st.shape)
+    lengths, a = model.muscle_geometry(q)
+    np.testing.assert_array_equal(st.lengths, lengths)
+    np.testing.assert_array_equal(st.torque_map, a)

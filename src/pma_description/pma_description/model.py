@@ -57,6 +57,9 @@ class ShoulderModel:
         self.connector_length = np.array([m.connector_length_m for m in ms])
         self.max_contraction = np.array([m.type.max_contraction for m in ms])
         self.max_stretch = np.array([m.type.max_stretch for m in ms])
+        # contraction = (L0 + connectors - L) / L0 = base - L / L0, two operations per step
+        self._inv_l0 = 1.0 / self.nominal_length
+        self._eps_base = (self.nominal_length + self.connector_length) * self._inv_l0
         self.p_max = params.p_max_pa
         fms = [m.type.force_model for m in ms]
         self.force_model = TonduLopez(radius_m=np.array([f.radius_m for f in fms]),
@@ -136,24 +139,25 @@ class ShoulderModel:
         self._fused = np.vstack(blocks_d + blocks_x)
         self._fused_offset = np.concatenate(offsets).reshape(-1, 3)
         self._ones3 = np.ones(3)
+        # 1 on the hinges' diagonal blocks of the torque map, 0 elsewhere
+        self._block_mask = np.zeros((6, self.n_muscles))
+        self._block_mask[:3, self.hinge_slices[0]] = 1.0
+        self._block_mask[3:, self.hinge_slices[1]] = 1.0
 
     def muscle_geometry(self, q):
         """(lengths L (10,), torque map A = -J^T (6, 10)) for 6 finite joint angles, NOT
         checked: the control loop's form of muscle_state (validated input, joint torque of
         tensions F = A @ F). One fused pass (about 10 us; the per-hinge einsum form took 25 us)."""
-        r1, w1 = _rotation_and_axes(float(q[0]), float(q[1]), float(q[2]))
-        r2, w2 = _rotation_and_axes(float(q[3]), float(q[4]), float(q[5]))
+        a1, b1, c1, a2, b2, c2 = q.tolist() if isinstance(q, np.ndarray) else map(float, q)
+        r1, w1 = _rotation_and_axes(a1, b1, c1)
+        r2, w2 = _rotation_and_axes(a2, b2, c2)
         n = self.n_muscles
         both = (self._fused @ np.array(r1 + r2)).reshape(2 * n, 3)
         d = both[:n] + self._fused_offset
         lengths = np.sqrt((d * d) @ self._ones3)
         moment = both[n:] / lengths[:, None]                   # -(r x k) / L per muscle
         # A = -J^T: block h is W_h (-(r x k) / L)^T, W_h the hinge's joint axes as rows
-        k = self.hinge_slices[0].stop
-        a = np.zeros((6, n))
-        w = np.array(w1 + w2).reshape(6, 3)
-        np.matmul(w[:3], moment[:k].T, out=a[:3, :k])
-        np.matmul(w[3:], moment[k:].T, out=a[3:, k:])
+        a = (np.array(w1 + w2).reshape(6, 3) @ moment.T) * self._block_mask
         return lengths, a
 
     def muscle_state(self, q):
@@ -173,7 +177,7 @@ class ShoulderModel:
         """Contraction ratio of each muscle's active part: (L0 - (L - connectors)) / L0."""
         if not isinstance(lengths, np.ndarray):
             lengths = np.asarray(lengths, dtype=float)
-        return (self.nominal_length - (lengths - self.connector_length)) / self.nominal_length
+        return self._eps_base - lengths * self._inv_l0
 
     def contractions(self, q) -> np.ndarray:
         return self.contractions_from_lengths(self.muscle_lengths(q))
