@@ -176,8 +176,10 @@ def test_lockstep_answers_each_state_once_and_only_with_a_reference(harness):
     assert harness.pressures == []                    # no reference: no answer
     harness.reference()
     harness.spin_for(0.1)
-    sent = [harness.state() for _ in range(5) if not harness.spin_for(0.02)]
-    harness.spin_until(lambda: len(harness.pressures) >= 5)
+    sent = []
+    for k in range(1, 6):           # one state in flight at a time, as the simulator does
+        sent.append(harness.state())
+        assert harness.spin_until(lambda: len(harness.pressures) >= k)
     harness.spin_for(0.1)
     assert [m.header.stamp for m in harness.pressures] == [m.header.stamp for m in sent]
 
@@ -200,9 +202,10 @@ def test_bad_joint_states_hold_and_are_counted(harness, case):
     harness.reference()
     harness.feed(0.1)
     last_good = harness.pressures[-1]
-    for _ in range(5):
+    core = harness.node.core
+    for k in range(1, 6):           # joint_states is keep-last-1: each taken before the next
         harness.state(**BAD_STATES[case])
-        harness.spin_for(0.005)
+        assert harness.spin_until(lambda: sum(core.rejections.values()) >= k)
     values, st = harness.diag(until=lambda v: int(v["rejected_total"]) >= 5)
     rejected = {k: int(v) for k, v in values.items() if k.startswith("rejected.")}
     assert len(rejected) == 1 and sum(rejected.values()) == 5, values
