@@ -1,0 +1,140 @@
+"""hardware.launch.yaml in closed loop: the rig's graph (recorder, description, planner,
+controller, bridge) unchanged, with the simulator standing in for the valves and gyroscopes.
+
+    hardware.launch.yaml:  planner -> controller -> bridge --bridge/applied_pressure--> simulator
+                                      controller <- bridge <--sim/imu/*--------------- simulator
+
+The bridge's own parameters (overrides file, as a rig's calibration would be) read the
+simulator's IMU topics; the simulator, a separate process, takes the bridge's applied setpoints.
+The arm starts on its stops (the bridge vents until the controller runs), the controller
+approaches the planner's joint sine, tracks it, and the run is recorded as a bag. Every run
+asserts the graph, the bag, the bridge's states against the simulator's truth and the valves'
+bounds; the tracking (within 2 deg, no recovery) is asserted when the machine did not starve the
+real-time loop (a plant stall under 20 ms, control period p99 under 8 ms), and printed otherwise.
+"""
+
+import os
+import subprocess
+
+import numpy as np
+
+from pma_description import ShoulderModel
+
+from pma_bringup.launch_runner import LaunchRunner, executable_path
+from pma_bringup.realtime_graph import Listener, write_yaml
+from test_graph import installed_graph, read_topics
+
+SIM_REMAPS = ["imu/scapula:=sim/imu/scapula", "imu/humerus:=sim/imu/humerus",
+              "joint_states:=sim/joint_states", "pma/pressure:=sim/pma/pressure",
+              "pma/pressure_command:=bridge/applied_pressure"]
+RIG = {"valve_time_constant_s": 0.03, "valve_delay_s": 0.005, "joint_stop_rad": 0.25,
+       "joint_viscous_friction": 0.05, "joint_coulomb_friction": 0.05}
+
+
+RECORDED = ["joint_states", "pma/pressure_command", "reference_trajectory", "/diagnostics",
+            "sim/ground_truth/joint_states", "bridge/applied_pressure"]
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def _best_alignment(t, q, ref_t, ref_q, offsets):
+    """(offset, max error) of the reference shifted by the offset that fits q best (the
+    controller re-times the reference after its approach from the stops)."""
+    best = None
+    for off in offsets:
+        tt = t - off
+        m = (tt >= 0) & (tt <= ref_t[-1])
+        if m.sum() < 100:
+            continue
+        r = np.array([np.interp(tt[m], ref_t, ref_q[:, j]) for j in range(6)]).T
+        err = np.abs(q[m] - r).max()
+        if best is None or err < best[1]:
+            best = (off, err)
+    return best
+
+
+def test_hardware_launch_drives_the_simulated_rig(tmp_path):
+    launch, env = installed_graph("hardware.launch.yaml")
+    plant = write_yaml(str(tmp_path / "rig_plant.yaml"), RIG)
+    overrides = write_yaml(str(tmp_path / "rig.yaml"), {
+        "/**": {"ros__parameters": {"use_sim_time": True}},
+        "bridge": {"ros__parameters": {"imu_source": "topics",
+                                       "scapula_imu_topic": "sim/imu/scapula",
+                                       "humerus_imu_topic": "sim/imu/humerus"}},
+        "planner": {"ros__parameters": {"scenario": "joint_sine", "method": "dls",
+                                        "duration_s": 4.0}},
+        "recorder": {"ros__parameters": {"flush_period_s": 0.5, "topics": RECORDED}}})
+    sim_cmd = [executable_path("pma_sim", "mujoco_sim"), "--ros-args",
+               "-p", "publish_markers:=false", "-p", f"plant_file:={plant}"]
+    for r in SIM_REMAPS:
+        sim_cmd += ["-r", r]
+    sim_log = open(tmp_path / "sim.log", "w")
+    sim = subprocess.Popen(sim_cmd, env=env, stdout=sim_log, stderr=subprocess.STDOUT)
+    bag = tmp_path / "bag"
+    runner = LaunchRunner(launch, {"bag": str(bag), "overrides": overrides}, env=env,
+                          log_dir=str(tmp_path / "logs"), echo=lambda line: None)
+    listener = Listener(int(env["ROS_DOMAIN_ID"]), {})
+    runner.start()
+
+    def logs():
+        out = {f: open(tmp_path / "logs" / f).read()[-1500:] for f in os.listdir(tmp_path / "logs")}
+        out["sim"] = open(tmp_path / "sim.log").read()[-1500:]
+        return out
+
+    try:
+        ctrl = lambda: listener.diag("pma_control/controller")  # noqa: E731
+        # The planner's reference reaches the controller, which approaches it from the stops.
+        assert listener.spin_until(lambda: ctrl().get("approaches") == "1", 90), logs()
+        # approach (at most 2 s) + lead-in (2 s) + sine (4 s) + a hold
+        listener.spin_for(10.0)
+        assert all(runner.alive().values()) and sim.poll() is None, (runner.alive(), logs())
+        recoveries = int(ctrl().get("recoveries", -1))
+    finally:
+        code = runner.stop()
+        sim.terminate()
+        try:
+            sim.wait(10)
+        except subprocess.TimeoutExpired:
+            sim.kill()
+        sim_log.close()
+        listener.close()
+    assert code == 0, logs()
+
+    topics = read_topics(bag)
+    assert {"/" + n.lstrip("/") for n in RECORDED} <= set(topics), sorted(topics)
+    ref = topics["/reference_trajectory"][-1]
+    ref_t = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
+                      for p in ref.points])
+    ref_q = np.array([p.positions for p in ref.points])
+    # The bridge's recorded joint states follow the reference (shifted by the approach) ...
+    js = topics["/joint_states"]
+    t = np.array([_stamp(m) for m in js])
+    q = np.array([m.position for m in js])
+    t0 = min(_stamp(m) for m in topics["/pma/pressure_command"])
+    off, err = _best_alignment(t, q, ref_t, ref_q, t0 + np.arange(0.0, 8.0, 0.01))
+    # A real-time loop on a starved machine is not the loop under test: the simulator runs its
+    # physics in one go after a stall (gaps in its states), the controller misses periods.
+    window = lambda stamps: stamps[(stamps >= off) & (stamps <= off + ref_t[-1])]  # noqa: E731
+    truth_t = window(np.array([_stamp(m) for m in topics["/sim/ground_truth/joint_states"]]))
+    cmd_t = window(np.array([_stamp(m) for m in topics["/pma/pressure_command"]]))
+    plant_gap = float(np.diff(truth_t).max()) if truth_t.size > 1 else np.inf
+    period_p99 = float(np.percentile(np.diff(cmd_t), 99)) if cmd_t.size > 1 else np.inf
+    starved = plant_gap > 0.02 or period_p99 > 0.008
+    print(f"hardware.launch.yaml through the simulated rig: reference shifted {off - t0:.2f} s "
+          f"after the first command, max error {np.degrees(err):.2f} deg, recoveries "
+          f"{recoveries}; largest plant stall {plant_gap * 1e3:.0f} ms, control period p99 "
+          f"{period_p99 * 1e3:.1f} ms" + (" (machine starved the loop: tracking not asserted)"
+                                          if starved else ""))
+    if not starved:
+        assert err < np.radians(2.0) and recoveries == 0, (np.degrees(err), recoveries)
+    # ... and they are the simulator's truth at the times they were measured.
+    by_stamp = {round(_stamp(m) * 1e9): np.array(m.position)
+                for m in topics["/sim/ground_truth/joint_states"]}
+    same = [np.abs(np.array(m.position) - by_stamp[round(_stamp(m) * 1e9)]).max()
+            for m in js if round(_stamp(m) * 1e9) in by_stamp]
+    assert len(same) > 100 and np.median(same) < 1e-9
+    p_max = ShoulderModel.load().p_max
+    for m in topics["/bridge/applied_pressure"]:
+        assert np.all(np.asarray(m.effort) >= 0) and np.all(np.asarray(m.effort) <= p_max)
