@@ -38,10 +38,11 @@ controller:
       # A tracking error beyond 3 deg (the experiments stay under 1 deg) pauses the reference
       # and approaches, from where the arm is, the point it paused at.
       recover_error_rad: 0.0524
-      # During an approach kp x 0.25, kd x 0.5 (wn halved): with the full gains a large error
-      # behind the loop's delay drives the valves bang-bang into a limit cycle between the
-      # stops; halved, the arm recovers with up to 16 ms of added delay (in process).
-      gain_scale: 0.5
+      # During an approach kp x 0.49, kd x 0.7 (wn x 0.7) and no integral action: with the full
+      # gains a large error behind 12 ms of loop delay drives the valves bang-bang into a limit
+      # cycle between the stops (pma_bringup test_recovery.py); with wn halved the frictionless
+      # arm of pma_control's weaker-muscle closed loop falls (measured).
+      gain_scale: 0.7
     pretension_n: 0.0             # 0: the shoulder model's pretension_n (config/shoulder.yaml)
     allocation_solver: active_set # active_set | proxsuite
     joint_state_timeout_s: 0.1

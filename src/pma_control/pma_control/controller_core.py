@@ -60,9 +60,10 @@ class ControllerConfig:
     # paused at, instead of a saturated step of the error (approach.py).
     recover_error_rad: float = 0.0524
     # During an approach the gains' natural frequency is scaled by approach_gain_scale (kp by
-    # its square, kd by it): a large error behind the loop's delay otherwise drives the valves
-    # bang-bang into a limit cycle between the stops (measured with 12 ms of added delay).
-    approach_gain_scale: float = 0.5
+    # its square, kd by it) and the integral is frozen: a large error behind the loop's delay
+    # otherwise drives the valves bang-bang into a limit cycle between the stops (measured with
+    # 12 ms of added delay); much softer (0.5) loses the gravity mode of a frictionless arm.
+    approach_gain_scale: float = 0.7
 
     def validated(self) -> "ControllerConfig":
         if self.law not in LAWS:
@@ -262,7 +263,8 @@ class ControllerCore:
             e = q_d - q
         e_dot = qd_d - qd
         kp0, kd0 = cfg.kp, cfg.kd
-        if self.approach is not None and t < self._approach_end:
+        approaching = self.approach is not None and t < self._approach_end
+        if approaching:
             # softer during an approach: it is slow, and its error is large (valves saturate)
             g = cfg.approach_gain_scale
             kp0, kd0 = kp0 * (g * g), kd0 * g
@@ -270,10 +272,11 @@ class ControllerCore:
             kp, kd, _, _ = self.tuner.gains(e, e_dot, kp0, kd0)
         else:
             kp, kd = kp0, kd0
-        # Integral of e over the step just ended (held at its bound, frozen while saturated).
+        # Integral of e over the step just ended (held at its bound, frozen while saturated and
+        # during an approach: a transition, whose gains are not the ones the integral suits).
         dt = 0.0 if self._t_prev is None else min(t - self._t_prev, 0.05)
         self._t_prev = t
-        if dt > 0.0 and not self._saturated_last:
+        if dt > 0.0 and not self._saturated_last and not approaching:
             lim = cfg.integral_limit
             self.integral = np.minimum(np.maximum(self.integral + e * dt, -lim), lim)
         mass = self._crba(self._pin_model, self._pin_data, q)

@@ -122,7 +122,7 @@ def test_an_arm_far_off_its_reference_pauses_it_and_approaches_from_where_it_is(
     assert core.stats["recoveries"] == 1
     # the law aims at where the arm is (no step of the error) with softer gains
     np.testing.assert_allclose(core.approach.sample(0.0)[0], pushed)
-    assert cmd.kp[0] == pytest.approx(800.0 * 0.25) and cmd.kd[0] == pytest.approx(68.0 * 0.5)
+    assert cmd.kp[0] == pytest.approx(800.0 * 0.49) and cmd.kd[0] == pytest.approx(68.0 * 0.7)
     # the reference resumes where it paused once the approach has brought the arm back
     T = core.approach.duration
     np.testing.assert_allclose(core.approach.sample(T)[0], ref.sample(1.002)[0])
