@@ -87,8 +87,9 @@ def test_hardware_launch_drives_the_simulated_rig(tmp_path):
 
     try:
         ctrl = lambda: listener.diag("pma_control/controller")  # noqa: E731
-        # The planner's reference reaches the controller, which approaches it from the stops.
-        assert listener.spin_until(lambda: ctrl().get("approaches") == "1", 90), logs()
+        # The planner's reference reaches the controller, which approaches it from the stops
+        # (or, had it started before the arm fell, recovers: the bridge vents at its start).
+        assert listener.spin_until(lambda: ctrl().get("status") == "track", 90), logs()
         # approach (at most 1.9 s from the stops) + lead-in (2 s) + sine (4 s) + a hold
         listener.spin_for(10.0)
         assert all(runner.alive().values()) and sim.poll() is None, (runner.alive(), logs())
