@@ -20,31 +20,13 @@ import math
 import time
 
 import numpy as np
-import yaml
-
-from pma_description.paths import package_file
-
-
-def _defaults() -> dict:
-    """The node's defaults (config/controller.yaml, installed or in the source tree)."""
-    path = package_file("pma_control", "config", "controller.yaml")
-    with open(path, encoding="utf-8") as f:
-        return yaml.safe_load(f)["controller"]["ros__parameters"]
 
 
 def _core(model, law: str, solver: str):
-    from .controller_core import ControllerConfig, ControllerCore
-    from .laws import FuzzyFactors
-    p = _defaults()
-    fz = p["fuzzy"]
-    cfg = ControllerConfig(law=law, kp=np.array(p["kp"]), kd=np.array(p["kd"]),
-                           factors=FuzzyFactors(*(np.array(fz[k]) for k in
-                                                  ("ke", "kec", "sp", "sd"))),
-                           pretension_n=p["pretension_n"],
-                           valve_lag_s=p["lag_compensation"]["valve_lag_s"],
-                           lag_filter_s=p["lag_compensation"]["filter_s"],
-                           allocation_solver=solver)
-    return ControllerCore(model, cfg)
+    """A core with the node's defaults (config/controller.yaml), law and solver given."""
+    from .config_file import default_config
+    from .controller_core import ControllerCore
+    return ControllerCore(model, default_config(law=law, allocation_solver=solver))
 
 
 def _trajectory():

@@ -43,8 +43,8 @@ from pma_description.ros_common import (LATCHED_QOS, MessageError, ParamSpec, Th
                                         control_sub_qos, make_param_validator, named_values,
                                         state_pub_qos)
 
+from .config_file import config_from_params
 from .controller_core import LAWS, ControllerConfig, ControllerCore
-from .laws import FuzzyFactors
 from .reference import TrajectoryError, trajectory_from_columns, trajectory_from_points
 from .trajectory_cdr import CdrLayoutError, parse_joint_trajectory
 
@@ -164,18 +164,7 @@ class ControllerNode(Node):
             if len(p[name]) != 6:
                 raise ValueError(f"parameter '{name}' must have 6 values {JOINT_NAMES}, "
                                  f"got {len(p[name])}")
-        return ControllerConfig(
-            law=p["law"], kp=np.array(p["kp"], float), kd=np.array(p["kd"], float),
-            factors=FuzzyFactors(*(np.array(p[n], float) for n in _GAINS[3:])),
-            pretension_n=float(p["pretension_n"]),
-            valve_lag_s=float(p["lag_compensation.valve_lag_s"]),
-            lag_filter_s=float(p["lag_compensation.filter_s"]),
-            allocation_solver=p["allocation_solver"],
-            ki=np.array(p["ki"], float), integral_limit=float(p["integral_limit"]),
-            approach_speed_rad_s=float(p["approach.speed_rad_s"]),
-            approach_threshold_rad=float(p["approach.threshold_rad"]),
-            recover_error_rad=float(p["approach.recover_error_rad"]),
-            approach_gain_scale=float(p["approach.gain_scale"]))
+        return config_from_params(p)
 
     def _on_set_parameters(self, params):
         result = make_param_validator(PARAMS)(params)
