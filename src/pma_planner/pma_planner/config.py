@@ -12,9 +12,8 @@ NODE_NAME = "planner"
 CONFIG_FILE = "planner.yaml"
 #: Most points of a planned trajectory (lead-in + duration at rate_hz). Each setting alone may be
 #: in range while their product is not: 10 h at 2 kHz would be 72 million points, gigabytes of
-#: message and minutes of planning. The controller takes a reference in its control thread, about
-#: 0.03 ms per point (0.6 s for 20 000), so keep plans short; 20 000 is 200 s at 100 Hz (the
-#: paper's runs: 1 400 points).
+#: message and minutes of planning. The controller parses a reference off its control thread
+#: (20 000 points in 10-35 ms); 20 000 is 200 s at 100 Hz (the paper's runs: 1 400 points).
 MAX_POINTS = 20_000
 
 
