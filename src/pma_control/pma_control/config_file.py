@@ -11,24 +11,13 @@ from typing import Optional
 import numpy as np
 import yaml
 
+from pma_description.nested import flatten
 from pma_description.paths import package_file
 
 from .controller_core import ControllerConfig
 from .laws import FuzzyFactors
 
 _FUZZY = ("fuzzy.ke", "fuzzy.kec", "fuzzy.sp", "fuzzy.sd")
-
-
-def flatten(params: dict, prefix: str = "") -> dict:
-    """{"fuzzy": {"ke": x}} -> {"fuzzy.ke": x}, as ROS 2 names nested parameters."""
-    out = {}
-    for key, value in params.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            out.update(flatten(value, name + "."))
-        else:
-            out[name] = value
-    return out
 
 
 def default_params(path: Optional[str] = None) -> dict:

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 import yaml
 
-from pma_control.config_file import default_config, default_params, flatten
+from pma_control.config_file import default_config, default_params
 from pma_control.controller_node import PARAMS
+from pma_description.nested import flatten
 
 CONFIG = __file__.rsplit("/test/", 1)[0] + "/config/controller.yaml"
 

@@ -27,6 +27,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from .nested import flatten
 from .paths import package_file
 
 # ---------------------------------------------------------------------------------------- QoS
@@ -117,7 +118,7 @@ def declare_parameters(node, specs: Iterable[ParamSpec], package: str, filename:
     """
     specs = list(specs)
     defaults = load_defaults(package, filename, section or node.get_name())
-    flat = _flatten(defaults)
+    flat = flatten(defaults)
     names = {s.name for s in specs}
     unknown = sorted(set(flat) - names)
     if unknown:
@@ -171,17 +172,6 @@ def make_param_validator(specs: Iterable[ParamSpec]):
                 return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
     return validate
-
-
-def _flatten(d: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(_flatten(v, key + "."))
-        else:
-            out[key] = v
-    return out
 
 
 # -------------------------------------------------------------------------------- named arrays
