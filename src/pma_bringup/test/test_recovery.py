@@ -4,7 +4,8 @@ The rig's plant (valve lag and delay, joint friction, ball-joint stops) under th
 defaults, with the loop's measured delay added on the joint states. The arm is vented for a
 moment mid-task (the bridge's watchdog after a stalled controller) and falls: the controller
 must bring it back to the reference, not enter a limit cycle between the stops. With the full
-gains during the approach (approach.gain_scale 1) it does enter one: the reason for the default.
+gains during the approach (approach.gain_scale 1) and 16 ms of delay it does enter one: the
+reason for the default (0.85).
 """
 
 import numpy as np
@@ -58,9 +59,9 @@ def test_a_vented_arm_comes_back_to_its_reference(delay_s):
 
 
 def test_full_gains_during_the_approach_enter_a_limit_cycle():
-    err, core = run(0.012, vent_s=0.3, gain_scale=1.0)
+    err, core = run(0.016, vent_s=0.3, gain_scale=1.0)
     assert err > np.radians(5.0), (np.degrees(err), dict(core.stats))
-    err, core = run(0.012, vent_s=0.3)
+    err, core = run(0.016, vent_s=0.3)
     assert err < np.radians(1.0), (np.degrees(err), dict(core.stats))
 
 

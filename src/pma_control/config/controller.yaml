@@ -38,11 +38,12 @@ controller:
       # A tracking error beyond 3 deg (the experiments stay under 1 deg) pauses the reference
       # and approaches, from where the arm is, the point it paused at.
       recover_error_rad: 0.0524
-      # During an approach kp x 0.49, kd x 0.7 (wn x 0.7) and no integral action: with the full
-      # gains a large error behind 12 ms of loop delay drives the valves bang-bang into a limit
-      # cycle between the stops (pma_bringup test_recovery.py); with wn halved the frictionless
-      # arm of pma_control's weaker-muscle closed loop falls (measured).
-      gain_scale: 0.7
+      # An approach starts from the arm's own velocity (clipped to speed_rad_s). During one,
+      # kp x 0.72, kd x 0.85 (wn x 0.85) and no integral action: the vented arm then comes back
+      # with up to 16 ms of added loop delay, where the full gains end in a limit cycle between
+      # the stops (pma_bringup test_recovery.py); much softer (x 0.5) the frictionless arm of
+      # pma_control's weaker-muscle closed loop falls (measured).
+      gain_scale: 0.85
     pretension_n: 0.0             # 0: the shoulder model's pretension_n (config/shoulder.yaml)
     allocation_solver: active_set # active_set | proxsuite
     joint_state_timeout_s: 0.1

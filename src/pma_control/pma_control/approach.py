@@ -18,30 +18,46 @@ MIN_APPROACH_S = 0.5
 
 
 class Approach:
-    """Quintic rest-to-rest move q_from -> q_to; sample(t) like Trajectory.sample."""
+    """Quintic q_from -> q_to over `duration`, from the velocity v_from (default: at rest) with
+    zero acceleration, to rest; sample(t) like Trajectory.sample.
 
-    def __init__(self, q_from, q_to, speed_rad_s: float, min_time_s: float = MIN_APPROACH_S):
+    Starting from the arm's own velocity (clipped to +-speed_rad_s) matters when the arm is
+    moving as the approach begins (falling off a vented pose): from rest, the error would grow at
+    once and the approach restart over and over while the arm creeps."""
+
+    def __init__(self, q_from, q_to, speed_rad_s: float, min_time_s: float = MIN_APPROACH_S,
+                 v_from=None):
         q_from = np.asarray(q_from, dtype=float)
         q_to = np.asarray(q_to, dtype=float)
-        if q_from.shape != q_to.shape or not (np.all(np.isfinite(q_from))
-                                              and np.all(np.isfinite(q_to))):
-            raise ValueError("approach: start and end must be finite and of one size")
+        v_from = np.zeros_like(q_from) if v_from is None else np.asarray(v_from, dtype=float)
+        if q_from.shape != q_to.shape or v_from.shape != q_from.shape or not (
+                np.all(np.isfinite(q_from)) and np.all(np.isfinite(q_to))
+                and np.all(np.isfinite(v_from))):
+            raise ValueError("approach: start, end and start velocity must be finite and of one "
+                             "size")
         if not speed_rad_s > 0:
             raise ValueError(f"approach speed {speed_rad_s} rad/s must be > 0")
         self.q_from = q_from
-        self.delta = q_to - q_from
-        distance = float(np.abs(self.delta).max())
-        self.duration = max(float(min_time_s), QUINTIC_PEAK_SPEED * distance / speed_rad_s)
+        delta = q_to - q_from
+        distance = float(np.abs(delta).max())
+        T = self.duration = max(float(min_time_s), QUINTIC_PEAK_SPEED * distance / speed_rad_s)
+        a1 = np.clip(v_from, -speed_rad_s, speed_rad_s) * T      # p'(0) in s = t / T
+        # p(s) = q_from + a1 s + a3 s^3 + a4 s^4 + a5 s^5: p(1) = q_to, p'(1) = p''(1) = 0,
+        # p''(0) = 0 (with a1 = 0: the rest-to-rest 10 s^3 - 15 s^4 + 6 s^5)
+        self._c = (a1, 10.0 * delta - 6.0 * a1, -15.0 * delta + 8.0 * a1, 6.0 * delta - 3.0 * a1)
 
     def sample(self, t: float):
         """(q, qd, qdd) at t s after the approach began (held at its ends outside [0, T])."""
         T = self.duration
-        s = min(max(t / T, 0.0), 1.0)
+        a1, a3, a4, a5 = self._c
+        if t < 0.0:
+            return self.q_from.copy(), np.zeros_like(a1), np.zeros_like(a1)
+        s = min(t / T, 1.0)
         s2 = s * s
-        shape = s2 * s * (10.0 - 15.0 * s + 6.0 * s2)
-        rate = 30.0 * s2 * (1.0 - s) ** 2 / T
-        accel = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / (T * T)
-        return self.q_from + shape * self.delta, rate * self.delta, accel * self.delta
+        q = self.q_from + s * (a1 + s2 * (a3 + s * (a4 + s * a5)))
+        qd = (a1 + s2 * (3.0 * a3 + s * (4.0 * a4 + 5.0 * s * a5))) / T
+        qdd = s * (6.0 * a3 + s * (12.0 * a4 + 20.0 * s * a5)) / (T * T)
+        return q, qd, qdd
 
 
 def needs_approach(q, q_start, threshold_rad: float) -> bool:

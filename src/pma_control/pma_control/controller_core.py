@@ -60,10 +60,10 @@ class ControllerConfig:
     # paused at, instead of a saturated step of the error (approach.py).
     recover_error_rad: float = 0.0524
     # During an approach the gains' natural frequency is scaled by approach_gain_scale (kp by
-    # its square, kd by it) and the integral is frozen: a large error behind the loop's delay
-    # otherwise drives the valves bang-bang into a limit cycle between the stops (measured with
-    # 12 ms of added delay); much softer (0.5) loses the gravity mode of a frictionless arm.
-    approach_gain_scale: float = 0.7
+    # its square, kd by it) and the integral is frozen: with the full gains a large error behind
+    # 16 ms of loop delay drives the valves bang-bang into a limit cycle between the stops;
+    # much softer (0.5) loses the gravity mode of a frictionless arm (both measured).
+    approach_gain_scale: float = 0.85
 
     def validated(self) -> "ControllerConfig":
         if self.law not in LAWS:
@@ -172,7 +172,7 @@ class ControllerCore:
         self._t_prev: Optional[float] = None
         self._saturated_last = False
 
-    def _begin(self, t: float, q) -> None:
+    def _begin(self, t: float, q, qd) -> None:
         """First step of a reference: start it, after an approach if the arm is away from it.
 
         The approach ends at the reference's first point, and the reference begins there (at
@@ -181,17 +181,20 @@ class ControllerCore:
         start = t if self._start is None else self._start
         if needs_approach(q, self.reference.sample(max(t - start, 0.0))[0],
                           self.config.approach_threshold_rad):
-            self._approach_to(t, q, 0.0, not_before=start)
+            self._approach_to(t, q, qd, 0.0, not_before=start)
             self.stats["approaches"] += 1
         else:
             self._start = start
 
-    def _approach_to(self, t: float, q, t_ref: float, not_before: float = -math.inf) -> None:
-        """Approach from q to the reference's point at t_ref; the reference goes on from t_ref
-        where the approach ends (not before not_before)."""
-        self.approach = Approach(q, self.reference.sample(t_ref)[0],
-                                 self.config.approach_speed_rad_s)
+    def _approach_to(self, t: float, q, qd, t_ref: float,
+                     not_before: float = -math.inf) -> None:
+        """Approach from (q, qd) to the reference's point at t_ref; the reference goes on from
+        t_ref where the approach ends (not before not_before, the approach then waits at q)."""
+        target, speed = self.reference.sample(t_ref)[0], self.config.approach_speed_rad_s
+        self.approach = Approach(q, target, speed)
         self._approach_end = max(t + self.approach.duration, not_before)
+        if self._approach_end == t + self.approach.duration:     # it begins now: from qd
+            self.approach = Approach(q, target, speed, v_from=qd)
         self._start = self._approach_end - t_ref
 
     def _desired(self, t: float):
@@ -203,13 +206,13 @@ class ControllerCore:
         """Seconds until the approach in progress ends (0: none)."""
         return max(self._approach_end - t, 0.0) if self.approach is not None else 0.0
 
-    def _recover(self, t: float, q) -> None:
+    def _recover(self, t: float, q, qd) -> None:
         """The arm is far off: pause the reference, approach the point it paused at."""
         if self.approach is not None and t < self._approach_end:
             t_ref = self._approach_end - self._start      # where the approach was heading
         else:
             t_ref = min(max(t - self._start, 0.0), self.reference.duration)
-        self._approach_to(t, q, t_ref)
+        self._approach_to(t, q, qd, t_ref)
         self.stats["recoveries"] += 1
         self.reset_integral()
 
@@ -253,12 +256,12 @@ class ControllerCore:
             self.reset_integral()
         self._t_last = t
         if not self._begun:
-            self._begin(t, q)
+            self._begin(t, q, qd)
         q_d, qd_d, qdd_d = self._desired(t)
         e = q_d - q
         cfg = self.config
         if np.abs(e).max() > cfg.recover_error_rad:
-            self._recover(t, q)
+            self._recover(t, q, qd)
             q_d, qd_d, qdd_d = self._desired(t)
             e = q_d - q
         e_dot = qd_d - qd

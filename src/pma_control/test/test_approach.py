@@ -122,7 +122,7 @@ def test_an_arm_far_off_its_reference_pauses_it_and_approaches_from_where_it_is(
     assert core.stats["recoveries"] == 1
     # the law aims at where the arm is (no step of the error) with softer gains
     np.testing.assert_allclose(core.approach.sample(0.0)[0], pushed)
-    assert cmd.kp[0] == pytest.approx(800.0 * 0.49) and cmd.kd[0] == pytest.approx(68.0 * 0.7)
+    assert cmd.kp[0] == pytest.approx(800.0 * 0.85 ** 2) and cmd.kd[0] == pytest.approx(68.0 * 0.85)
     # the reference resumes where it paused once the approach has brought the arm back
     T = core.approach.duration
     np.testing.assert_allclose(core.approach.sample(T)[0], ref.sample(1.002)[0])
@@ -149,3 +149,33 @@ def test_bad_recovery_settings_are_refused(model):
         _core(model, recover_error_rad=0.0)
     with pytest.raises(ValueError, match="approach_gain_scale"):
         _core(model, approach_gain_scale=1.5)
+
+
+def test_an_approach_from_a_moving_arm_starts_at_its_velocity():
+    v = np.array([0.1, -0.2, 0.0, 0.05, 0.3, -0.1])       # 0.3 is clipped to the speed 0.25
+    a = Approach(STOPS, np.zeros(6), speed_rad_s=0.25, v_from=v)
+    q0, qd0, qdd0 = a.sample(0.0)
+    np.testing.assert_allclose(q0, STOPS)
+    np.testing.assert_allclose(qd0, np.clip(v, -0.25, 0.25))
+    np.testing.assert_allclose(qdd0, 0.0, atol=1e-12)
+    q1, qd1, qdd1 = a.sample(a.duration)
+    np.testing.assert_allclose(q1, 0.0, atol=1e-12)
+    np.testing.assert_allclose(qd1, 0.0, atol=1e-12)
+    np.testing.assert_allclose(qdd1, 0.0, atol=1e-9)
+    t = np.linspace(0.0, a.duration, 4001)
+    q, qd, qdd = (np.array(x) for x in zip(*(a.sample(x) for x in t)))
+    np.testing.assert_allclose(np.gradient(q, t, axis=0)[5:-5], qd[5:-5], atol=1e-3)
+    np.testing.assert_allclose(np.gradient(qd, t, axis=0)[5:-5], qdd[5:-5], atol=1e-2)
+    with pytest.raises(ValueError, match="velocity"):
+        Approach(STOPS, np.zeros(6), 0.25, v_from=np.full(6, np.nan))
+
+
+def test_a_recovery_starts_from_the_arms_velocity(model):
+    core = _core(model)
+    ref = _reference(np.full(6, 0.05))
+    core.set_reference(ref)
+    core.step(0.0, np.zeros(6), np.zeros(6))
+    falling = np.r_[0.0, 0.0, 0.0, 0.0, -0.2, 0.0]
+    core.step(1.0, ref.sample(1.0)[0] + np.radians([0, 0, 0, 0, 5.0, 0]), falling)
+    assert core.stats["recoveries"] == 1
+    np.testing.assert_allclose(core.approach.sample(0.0)[1], falling)
