@@ -44,6 +44,20 @@ controller:
       # the stops (pma_bringup test_recovery.py); much softer (x 0.5) the frictionless arm of
       # pma_control's weaker-muscle closed loop falls (measured).
       gain_scale: 0.85
+    # Rig calibration (beyond the paper): what the published models leave out, identified on the
+    # rig from a recorded run by `pma-calibrate` (pma_bringup), which writes these keys into a
+    # parameters file to pass after this one. Zeros and ones: uncalibrated, the paper's laws.
+    friction:
+      # Per ball-joint body axis (scapula x y z, humerus x y z): Coulomb c (N m, smoothed as
+      # c tanh(w / velocity_rad_s)) and viscous b (N m s/rad), compensated at the reference
+      # velocity qd_d + reference_gain * e (reference_gain 11.8 1/s = kp / kd).
+      coulomb_nm: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+      viscous_nm_s_rad: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+      velocity_rad_s: 0.01
+      reference_gain: 11.8
+    # Each muscle's force relative to the published Tondu-Lopez law (config/shoulder.yaml's
+    # muscle order: 4 scapula, then 6 humerus muscles).
+    muscle_force_scale: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
     pretension_n: 0.0             # 0: the shoulder model's pretension_n (config/shoulder.yaml)
     allocation_solver: active_set # active_set | proxsuite
     joint_state_timeout_s: 0.1

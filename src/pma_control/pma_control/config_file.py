@@ -15,6 +15,7 @@ from pma_description.nested import flatten
 from pma_description.paths import package_file
 
 from .controller_core import ControllerConfig
+from .friction import JointFriction
 from .laws import FuzzyFactors
 
 _FUZZY = ("fuzzy.ke", "fuzzy.kec", "fuzzy.sp", "fuzzy.sd")
@@ -40,7 +41,12 @@ def config_from_params(p: dict) -> ControllerConfig:
         approach_speed_rad_s=float(p["approach.speed_rad_s"]),
         approach_threshold_rad=float(p["approach.threshold_rad"]),
         recover_error_rad=float(p["approach.recover_error_rad"]),
-        approach_gain_scale=float(p["approach.gain_scale"])).validated()
+        approach_gain_scale=float(p["approach.gain_scale"]),
+        friction=JointFriction(np.array(p["friction.coulomb_nm"], float),
+                               np.array(p["friction.viscous_nm_s_rad"], float),
+                               float(p["friction.velocity_rad_s"])),
+        friction_reference_gain=float(p["friction.reference_gain"]),
+        muscle_force_scale=np.array(p["muscle_force_scale"], float)).validated()
 
 
 def default_config(**overrides) -> ControllerConfig:

@@ -22,6 +22,7 @@ import numpy as np
 
 from .allocation import MuscleAllocator
 from .approach import Approach, needs_approach
+from .friction import JointFriction, no_friction
 from .fuzzy import PaperFuzzySystem
 from .laws import FuzzyFactors, FuzzyTuner, LagCompensator
 from .muscles import MuscleEvaluator
@@ -64,6 +65,14 @@ class ControllerConfig:
     # 16 ms of loop delay drives the valves bang-bang into a limit cycle between the stops;
     # much softer (0.5) loses the gravity mode of a frictionless arm (both measured).
     approach_gain_scale: float = 0.85
+    # Rig calibration (beyond the paper; calibration.py identifies it from a recorded run):
+    # the joint friction, compensated at the reference velocity qd_d + friction_reference_gain
+    # * e (Slotine and Li's q_r: a joint whose reference stands still but that is off it gets
+    # the friction it must overcome to return), and each muscle's force relative to the
+    # published law (None: 1 for all). No friction and no scale: the paper's laws.
+    friction: JointFriction = field(default_factory=no_friction)
+    friction_reference_gain: float = 11.8
+    muscle_force_scale: Optional[np.ndarray] = None
 
     def validated(self) -> "ControllerConfig":
         if self.law not in LAWS:
@@ -89,8 +98,15 @@ class ControllerConfig:
         if not (math.isfinite(self.recover_error_rad) and self.recover_error_rad > 0):
             raise ValueError(f"recover_error_rad must be finite and > 0, got "
                              f"{self.recover_error_rad}")
+        if not isinstance(self.friction, JointFriction):
+            raise ValueError(f"friction must be a JointFriction, got {self.friction!r}")
+        if not (math.isfinite(self.friction_reference_gain) and self.friction_reference_gain >= 0):
+            raise ValueError(f"friction_reference_gain must be finite and >= 0, got "
+                             f"{self.friction_reference_gain}")
         return replace(self, kp=np.asarray(self.kp, float), kd=np.asarray(self.kd, float),
                        ki=np.asarray(self.ki, float),
+                       muscle_force_scale=(None if self.muscle_force_scale is None
+                                           else np.asarray(self.muscle_force_scale, float)),
                        factors=FuzzyFactors(*(np.asarray(v, float) for v in (
                            self.factors.ke, self.factors.kec, self.factors.sp, self.factors.sd))))
 
@@ -145,10 +161,21 @@ class ControllerCore:
         """Apply a (new) configuration; raises ValueError, leaving the old one, if invalid."""
         config = config.validated()
         pre = config.pretension_n if config.pretension_n > 0 else self.model.params.pretension_n
-        allocator = MuscleAllocator(self.muscles.hinge_slices, self.model.params.min_tension_n,
-                                    np.full(self.model.n_muscles, float(pre)),
-                                    self.muscles.evaluate(np.zeros(6)), config.allocation_solver)
-        compensator = LagCompensator(config.valve_lag_s, config.lag_filter_s)
+        scale = (np.ones(self.model.n_muscles) if config.muscle_force_scale is None
+                 else config.muscle_force_scale)
+        old_scale = self.muscles.force_scale
+        self.muscles.set_force_scale(scale)            # raises before changing anything
+        try:
+            allocator = MuscleAllocator(self.muscles.hinge_slices,
+                                        self.model.params.min_tension_n,
+                                        np.full(self.model.n_muscles, float(pre)),
+                                        self.muscles.evaluate(np.zeros(6)),
+                                        config.allocation_solver)
+            compensator = LagCompensator(config.valve_lag_s, config.lag_filter_s)
+        except ValueError:
+            self.muscles.force_scale = old_scale
+            raise
+        self._friction = config.friction if config.friction.active else None
         self.config = config
         self.compensator = compensator
         self.pretension = float(pre)
@@ -286,6 +313,8 @@ class ControllerCore:
         bias = self._nle(self._pin_model, self._pin_data, q, qd)
         # Eq. 20 / Eq. 25, plus the integral term (zero with ki = 0: the paper's laws)
         torque = mass @ (qdd_d + kd * e_dot + kp * e + cfg.ki * self.integral) + bias
+        if self._friction is not None:
+            torque = torque + self._friction.torque(q, qd_d + cfg.friction_reference_gain * e)
         if not math.isfinite(torque.sum()):         # NaN or inf (or a sum beyond 1e308)
             return self.hold(t, "non_finite_torque")
         state = self.muscles.evaluate(q)

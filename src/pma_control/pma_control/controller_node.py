@@ -50,7 +50,8 @@ from .trajectory_cdr import CdrLayoutError, parse_joint_trajectory
 
 PACKAGE = "pma_control"
 CONFIG = "controller.yaml"
-_GAINS = ("kp", "kd", "ki", "fuzzy.ke", "fuzzy.kec", "fuzzy.sp", "fuzzy.sd")
+_PER_JOINT = ("kp", "kd", "ki", "fuzzy.ke", "fuzzy.kec", "fuzzy.sp", "fuzzy.sd",
+          "friction.coulomb_nm", "friction.viscous_nm_s_rad")
 
 PARAMS = [
     ParamSpec("law", "Control law: ctc (computed torque, Eq. 20) or fuzzy (fuzzy torque, "
@@ -89,6 +90,19 @@ PARAMS = [
     ParamSpec("approach.recover_error_rad", "A tracking error beyond this (any joint, rad) "
               "pauses the reference and approaches the point it paused at from where the arm is",
               range=(0.001, 1.0)),
+    ParamSpec("friction.coulomb_nm", "Coulomb friction per ball-joint body axis (scapula x y z, "
+              "humerus x y z; N m), compensated at the reference velocity (rig calibration, "
+              "pma-calibrate; 0: none)", range=(0.0, 10.0)),
+    ParamSpec("friction.viscous_nm_s_rad", "Viscous friction per ball-joint body axis "
+              "(N m s/rad), compensated at the reference velocity (0: none)", range=(0.0, 10.0)),
+    ParamSpec("friction.velocity_rad_s", "Smoothing velocity of the Coulomb term c tanh(w / v) "
+              "(rad/s)", range=(1e-4, 1.0)),
+    ParamSpec("friction.reference_gain", "The friction is compensated at qd_d + this * e "
+              "(1/s): a joint off a still reference gets the friction it must overcome",
+              range=(0.0, 1000.0)),
+    ParamSpec("muscle_force_scale", "Each muscle's force relative to the published force law "
+              "(muscle order of the shoulder parameters; rig calibration, pma-calibrate)",
+              range=(0.05, 5.0)),
     ParamSpec("pretension_n", "Tension (N) held before a reference and aimed at by the "
               "allocation; 0: the shoulder model's pretension_n", range=(0.0, 1000.0)),
     ParamSpec("allocation_solver", "Muscle force allocation QP solver: active_set (exact, "
@@ -160,10 +174,14 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------------------- parameters
     def _config(self, p) -> ControllerConfig:
-        for name in _GAINS:
+        for name in _PER_JOINT:
             if len(p[name]) != 6:
                 raise ValueError(f"parameter '{name}' must have 6 values {JOINT_NAMES}, "
                                  f"got {len(p[name])}")
+        if len(p["muscle_force_scale"]) != self.model.n_muscles:
+            raise ValueError(f"parameter 'muscle_force_scale' must have {self.model.n_muscles} "
+                             f"values {list(self.model.muscle_names)}, got "
+                             f"{len(p['muscle_force_scale'])}")
         return config_from_params(p)
 
     def _on_set_parameters(self, params):
@@ -174,7 +192,7 @@ class ControllerNode(Node):
         for param in params:
             values[param.name] = param.value
         try:
-            for name in _GAINS:
+            for name in _PER_JOINT + ("muscle_force_scale",):
                 check_param(self._specs[name], values[name])
             self.core.configure(self._config(values))
         except (ValueError, TypeError) as exc:

@@ -13,6 +13,10 @@ of finite tensions where every muscle can pull are F / shape clamped to [0, p_ma
 TonduLopez.pressure computes them; anything else goes through TonduLopez.pressure itself.
 test_muscles.py checks every output against ShoulderModel's methods and the law, bit for bit
 where the operations are the same.
+
+A rig's muscles pull somewhat more or less than the published law (the benchmark plant's by
+10 % less): `set_force_scale` multiplies each muscle's law by its calibrated scale (pma_control
+calibration.py), so F_max, the allocation's bounds and the pressures of a tension all follow.
 """
 
 from dataclasses import dataclass
@@ -59,6 +63,15 @@ class MuscleEvaluator:
         # per group: (a, k, b, area, zero-force contraction, index), derived by the law itself
         self._constants = [(law.a, law.k, law.b, law.area_m2, law.zero_force_contraction(), idx)
                            for law, idx in self._groups]
+        self.force_scale = None           # None: the published law; else (n,) per muscle
+
+    def set_force_scale(self, scale) -> None:
+        """Per-muscle multiplier of the force law (n values > 0, finite); all ones: None."""
+        scale = np.asarray(scale, dtype=float)
+        if scale.shape != (self.n,) or not np.all(np.isfinite(scale)) or np.any(scale <= 0):
+            raise ValueError(f"muscle force scale must be {self.n} finite values > 0, got "
+                             f"{scale.tolist()!r}")
+        self.force_scale = None if np.all(scale == 1.0) else scale
 
     def evaluate(self, q) -> MuscleState:
         """q: 6 finite joint angles (rad), validated by the caller."""
@@ -71,14 +84,15 @@ class MuscleEvaluator:
         """TonduLopez.shape of every muscle's law at contractions eps (N/Pa)."""
         if self._single_law is not None:
             a, k, b, area, zero, _ = self._constants[0]
-            return area * np.where(eps < zero, np.maximum(a * (1.0 - k * eps) ** 2 - b, 0.0),
-                                   0.0)
-        out = np.empty(self.n)
-        for a, k, b, area, zero, idx in self._constants:
-            e = eps[idx]
-            out[idx] = area * np.where(e < zero, np.maximum(a * (1.0 - k * e) ** 2 - b, 0.0),
-                                       0.0)
-        return out
+            out = area * np.where(eps < zero, np.maximum(a * (1.0 - k * eps) ** 2 - b, 0.0),
+                                  0.0)
+        else:
+            out = np.empty(self.n)
+            for a, k, b, area, zero, idx in self._constants:
+                e = eps[idx]
+                out[idx] = area * np.where(e < zero, np.maximum(a * (1.0 - k * e) ** 2 - b, 0.0),
+                                           0.0)
+        return out if self.force_scale is None else out * self.force_scale
 
     def max_forces(self, eps) -> np.ndarray:
         return self.p_max * self.shape(eps)
@@ -91,6 +105,8 @@ class MuscleEvaluator:
         # every muscle can pull (NaN fails too) and every tension is finite (or sums beyond 1e308)
         if np.minimum.reduce(shape) > 0.0 and math.isfinite(np.add.reduce(tensions)):
             return np.minimum(np.maximum(tensions / shape, 0.0), self.p_max)
+        if self.force_scale is not None:           # the law's pressure of the unscaled force
+            tensions = np.asarray(tensions, dtype=float) / self.force_scale
         if self._single_law is not None:
             return self._single_law.pressure(tensions, eps, self.p_max)
         out = np.empty(self.n)

@@ -176,3 +176,38 @@ def test_bench_runs(model):
     assert 0 < med <= p99 and cpu > 0
     out = bench.fuzzy_vs_skfuzzy(sets=1)
     assert out["fuzzy_max_abs_diff_vs_skfuzzy"] < 1e-3
+
+
+def test_friction_is_compensated_at_the_reference_velocity(model):
+    """The calibrated friction adds E^T f(qd_d + g e) to the law's torque: a joint whose
+    reference stands still but that is off it gets the friction it must overcome to return."""
+    from pma_control.friction import JointFriction
+    friction = JointFriction(np.full(6, 0.05), np.full(6, 0.02), 0.01)
+    plain = ControllerCore(model, _config("ctc"))
+    comp = ControllerCore(model, _config("ctc", friction=friction, friction_reference_gain=10.0))
+    traj = paper_trajectory()
+    q = traj.sample(0.5)[0] + np.r_[0.01, -0.01, 0.0, 0.005, 0.0, 0.0]
+    for core in (plain, comp):
+        core.set_reference(traj, 0.0)
+        core.step(0.0, traj.sample(0.0)[0], np.zeros(6))     # on the reference: no approach
+    a, b = plain.step(0.5, q, np.zeros(6)), comp.step(0.5, q, np.zeros(6))
+    assert comp.stats["approaches"] == comp.stats["recoveries"] == 0
+    q_d, qd_d, _ = comp._desired(0.5)
+    np.testing.assert_allclose(b.torque - a.torque,
+                               friction.torque(q, qd_d + 10.0 * (q_d - q)), rtol=1e-9,
+                               atol=1e-12)
+    assert np.abs(b.torque - a.torque).max() > 0.03
+    np.testing.assert_allclose(model.muscle_torque(q, b.tensions), b.torque, atol=1e-6)
+
+
+def test_a_weaker_muscle_scale_raises_the_pressures(model):
+    weak = ControllerCore(model, _config("ctc", muscle_force_scale=np.full(model.n_muscles,
+                                                                          0.8)))
+    plain = ControllerCore(model, _config("ctc"))
+    a = plain.pretension_command(0.0)
+    b = weak.pretension_command(0.0)
+    np.testing.assert_allclose(b.tensions, a.tensions)
+    np.testing.assert_allclose(b.pressures, a.pressures / 0.8, rtol=1e-12)
+    with pytest.raises(ValueError, match="force scale"):
+        weak.configure(_config("ctc", muscle_force_scale=np.ones(3)))
+    np.testing.assert_allclose(weak.pretension_command(0.0).pressures, b.pressures)

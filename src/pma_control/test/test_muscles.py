@@ -3,6 +3,7 @@ ShoulderModel's checked methods, which pma_description checks against MuJoCo and
 differences."""
 
 import numpy as np
+import pytest
 
 from pma_control.muscles import MuscleEvaluator
 
@@ -60,3 +61,24 @@ def test_state_carries_the_law_at_its_length(model):
     lengths, a = model.muscle_geometry(q)
     np.testing.assert_array_equal(st.lengths, lengths)
     np.testing.assert_array_equal(st.torque_map, a)
+
+
+def test_a_force_scale_scales_the_law_and_its_pressures(model):
+    from pma_control.muscles import MuscleEvaluator
+    plain, scaled = MuscleEvaluator(model), MuscleEvaluator(model)
+    k = np.linspace(0.7, 1.2, model.n_muscles)
+    scaled.set_force_scale(k)
+    q = np.full(6, 0.05)
+    a, b = plain.evaluate(q), scaled.evaluate(q)
+    np.testing.assert_allclose(b.f_max, k * a.f_max, rtol=1e-14)
+    tensions = np.full(model.n_muscles, 80.0)
+    # the pressure that gives a tension from a k-times stronger muscle is 1/k of the law's
+    np.testing.assert_allclose(scaled.pressures(tensions, b.contractions, b.shape),
+                               plain.pressures(tensions / k, a.contractions, a.shape),
+                               rtol=1e-13)
+    scaled.set_force_scale(np.ones(model.n_muscles))
+    assert scaled.force_scale is None
+    for bad in (np.ones(3), np.r_[np.zeros(1), np.ones(model.n_muscles - 1)],
+                np.full(model.n_muscles, np.nan)):
+        with pytest.raises(ValueError, match="force scale"):
+            scaled.set_force_scale(bad)

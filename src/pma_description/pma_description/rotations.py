@@ -42,10 +42,15 @@ def matrix_to_euler_xyz(r: np.ndarray) -> np.ndarray:
 
 
 def euler_rate_matrix(angles) -> np.ndarray:
-    """E(q) with omega_body = E(q) qdot for R = Rx Ry Rz (omega in the rotated, child frame)."""
-    _, b, c = angles
+    """E(q) with omega_body = E(q) qdot for R = Rx Ry Rz (omega in the rotated, child frame).
+
+    angles (..., 3) gives (..., 3, 3): one matrix per row (a recorded run at once)."""
+    angles = np.asarray(angles, dtype=float)
+    b, c = angles[..., 1], angles[..., 2]
     cb, sb, cc, sc = np.cos(b), np.sin(b), np.cos(c), np.sin(c)
-    return np.array([[cb * cc, sc, 0.0], [-cb * sc, cc, 0.0], [sb, 0.0, 1.0]])
+    zero, one = np.zeros_like(b), np.ones_like(b)
+    return np.stack([np.stack([cb * cc, sc, zero], -1), np.stack([-cb * sc, cc, zero], -1),
+                     np.stack([sb, zero, one], -1)], -2)
 
 
 def body_rate_to_euler_rate(angles, omega_body) -> np.ndarray:

@@ -30,6 +30,15 @@ def test_euler_rate_matrix_matches_finite_difference(rng):
         np.testing.assert_allclose(r.euler_rate_matrix(ang) @ rate, w, atol=1e-8)
 
 
+def test_euler_rate_matrix_broadcasts_over_rows(rng):
+    ang = rng.uniform(-1, 1, (4, 2, 3))
+    many = r.euler_rate_matrix(ang)
+    assert many.shape == (4, 2, 3, 3)
+    for i in range(4):
+        for j in range(2):
+            np.testing.assert_array_equal(many[i, j], r.euler_rate_matrix(ang[i, j]))
+
+
 def test_quaternion_multiply_composes_rotations(rng):
     for _ in range(20):
         m1 = r.euler_xyz_to_matrix(rng.uniform(-1, 1, 3))

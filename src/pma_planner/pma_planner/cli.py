@@ -14,7 +14,7 @@ from .plan import PlanningError, plan
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="pma-plan", description=__doc__.split("\n")[0])
-    p.add_argument("--scenario", choices=("joint_sine", "circle"))
+    p.add_argument("--scenario", choices=("joint_sine", "circle", "excitation"))
     p.add_argument("--method", choices=("ga", "dls"), help="circle IK method")
     p.add_argument("--circle-radius-mm", type=float)
     p.add_argument("--circle-offset-mm", type=float, help="x offset of the circle plane")

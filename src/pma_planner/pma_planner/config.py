@@ -26,8 +26,9 @@ class Setting:
 
 
 SETTINGS = (
-    Setting("scenario", "Reference: joint_sine (paper Sec. 3.1.2) or circle (Eq. 13/26)",
-            choices=("joint_sine", "circle")),
+    Setting("scenario", "Reference: joint_sine (paper Sec. 3.1.2), circle (Eq. 13/26) or "
+            "excitation (every joint at once, two sines each, for a rig calibration)",
+            choices=("joint_sine", "circle", "excitation")),
     Setting("method", "Inverse kinematics of the circle: ga (the paper's genetic algorithm) or "
             "dls (damped least squares on Pinocchio's Jacobian)", choices=("ga", "dls")),
     Setting("circle_radius_m", "Circle radius R (m); the paper: 0.05", (1e-4, 1.0)),
@@ -35,8 +36,9 @@ SETTINGS = (
             "the paper: -0.015", (-0.5, 0.5)),
     Setting("period_s", "Circle period 2 pi / w (s); the paper: 12", (0.1, 3600.0)),
     Setting("amplitude_rad", "Joint-sine amplitude of beta and gamma on both hinges (rad); the "
-            "paper: 10 deg", (0.0, 1.5)),
-    Setting("frequency_hz", "Joint-sine frequency (Hz); the paper: pi/2 rad/s = 0.25 Hz",
+            "paper: 10 deg. The excitation's peak on every joint", (0.0, 1.5)),
+    Setting("frequency_hz", "Joint-sine frequency (Hz); the paper: pi/2 rad/s = 0.25 Hz. The "
+            "excitation's base frequency (its sines: 1 to 3.7 times it)",
             (1e-3, 20.0)),
     Setting("duration_s", "Length of the steady reference after the lead-in (s)",
             (0.01, 36000.0)),

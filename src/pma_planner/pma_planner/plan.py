@@ -32,7 +32,8 @@ from .dls import DampedLeastSquaresIK, DLSOptions
 from .fitting import choose_order
 from .ga import GAOptions, GeneticIK
 from .kinematics import BatchKinematics
-from .references import CircleReference, JointSineReference, blend_lead_in
+from .references import CircleReference, ExcitationReference, JointSineReference, \
+    blend_lead_in
 
 SETTLE_RATE_HZ = 20.0  # sample rate of the settling period
 POSTURE_TIME_S = 1.0  # DLS: time constant of the null-space pull towards home (repeatability)
@@ -145,22 +146,28 @@ def plan(cfg: PlanConfig, model: ShoulderModel = None) -> Plan:
     if model is None:
         model = ShoulderModel.load(cfg.params_file or None)
     start = time.perf_counter()
-    if cfg.scenario == "joint_sine":
-        result = _plan_joint_sine(cfg, model)
+    if cfg.scenario in JOINT_SPACE:
+        result = _plan_joint_space(cfg, model)
     else:
         result = _plan_circle(cfg, model)
     result.planning_time_s = time.perf_counter() - start
     return result
 
 
-def _plan_joint_sine(cfg: PlanConfig, model: ShoulderModel) -> Plan:
+#: scenarios given in joint space (no inverse kinematics): their reference and its name
+JOINT_SPACE = {"joint_sine": (JointSineReference, "the joint sine"),
+               "excitation": (ExcitationReference, "the excitation")}
+
+
+def _plan_joint_space(cfg: PlanConfig, model: ShoulderModel) -> Plan:
     kin = BatchKinematics(model)
     lead = cfg.effective_lead_in_s
-    ref = JointSineReference(cfg.amplitude_rad, cfg.frequency_hz, lead, cfg.duration_s)
+    kind, what = JOINT_SPACE[cfg.scenario]
+    ref = kind(cfg.amplitude_rad, cfg.frequency_hz, lead, cfg.duration_s)
     t = _times(cfg)
     q, qd, qdd = ref.sample(t)
-    _check_limits(q, t, kin.joint_limit, "the joint sine")
-    eps_range = _check_muscles(kin, q, t, "the joint sine")
+    _check_limits(q, t, kin.joint_limit, what)
+    eps_range = _check_muscles(kin, q, t, what)
     p = kin.end_points(q)
     zero = np.zeros(3)
     steady = t >= lead

@@ -1,5 +1,6 @@
 """Reference motions of the paper: the joint sines (Sec. 3.1.2) and the end-point circle
-(Eq. 13/26), with analytic first and second time derivatives.
+(Eq. 13/26), with analytic first and second time derivatives; and, beyond the paper, the
+excitation that a rig calibration records (every joint at once, pma_control calibration.py).
 
 Both start at the home pose. The paper starts the circle with a step onto it (cos 0 = 1 puts the
 circle's first point R away from home in y and 15 mm away in x; Sec. 4.2 blames its initial
@@ -118,6 +119,48 @@ class JointSineReference:
         q[:, cols] = (a * np.sin(w * tau))[:, None]
         qd[:, cols] = (a * w * np.cos(w * tau))[:, None]
         qdd[:, cols] = (-a * w * w * np.sin(w * tau))[:, None]
+        return q, qd, qdd
+
+    def sample(self, t: np.ndarray) -> Triple:
+        """q, q', q'' (N, 6) at times t (N,), from the home pose q = 0."""
+        return blend_lead_in(t, self.steady, np.zeros(6), self.lead_in_s)
+
+
+#: Frequencies of the excitation's two sines on each joint it drives (SINE_JOINTS: beta and gamma
+#: of both hinges), in units of frequency_hz: distinct per joint and incommensurate, so that the
+#: joints reverse at many speeds and in many configurations and a fit tells them apart. The x
+#: joints (alpha, the twists) stay at 0 as in the paper's sines: their inertia is so small that
+#: an uncalibrated controller's friction band there is several degrees (F_c / (M_xx Kp)).
+EXCITATION_HARMONICS = ((1.0, 2.3), (1.2, 2.9), (1.4, 3.1), (1.6, 2.5))
+
+
+@dataclass(frozen=True)
+class ExcitationReference:
+    """Each joint j of SINE_JOINTS: q_j = A/2 (sin(2 pi m1 f tau) + sin(2 pi m2 f tau)), (m1, m2)
+    of EXCITATION_HARMONICS, from the home pose (|q_j| <= A); the x joints stay at 0."""
+
+    amplitude_rad: float
+    frequency_hz: float
+    lead_in_s: float
+    duration_s: float
+
+    @property
+    def start_s(self) -> float:
+        return self.lead_in_s
+
+    @property
+    def end_s(self) -> float:
+        return self.lead_in_s + self.duration_s
+
+    def steady(self, tau: np.ndarray) -> Triple:
+        tau = np.asarray(tau, dtype=float)[:, None]
+        w = 2.0 * np.pi * self.frequency_hz * np.asarray(EXCITATION_HARMONICS).T    # (2, 4)
+        half = 0.5 * self.amplitude_rad
+        q, qd, qdd = (np.zeros((tau.shape[0], 6)) for _ in range(3))
+        cols = list(SINE_JOINTS)
+        q[:, cols] = half * (np.sin(w[0] * tau) + np.sin(w[1] * tau))
+        qd[:, cols] = half * (w[0] * np.cos(w[0] * tau) + w[1] * np.cos(w[1] * tau))
+        qdd[:, cols] = -half * (w[0] ** 2 * np.sin(w[0] * tau) + w[1] ** 2 * np.sin(w[1] * tau))
         return q, qd, qdd
 
     def sample(self, t: np.ndarray) -> Triple:

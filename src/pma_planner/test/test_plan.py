@@ -56,6 +56,15 @@ def test_joint_sine_plan_is_the_analytic_reference():
     _assert_c2_lead_in(r)
 
 
+def test_excitation_plan_is_the_analytic_reference_within_the_limits():
+    r = plan(load_config(scenario="excitation", amplitude_rad=math.radians(6)))
+    from pma_planner.references import ExcitationReference
+    ref = ExcitationReference(r.config.amplitude_rad, r.config.frequency_hz, r.steady_start_s,
+                              r.config.duration_s)
+    np.testing.assert_allclose(r.q, ref.sample(r.t)[0], atol=1e-12)
+    _assert_c2_lead_in(r)
+
+
 def test_step_start_begins_on_the_reference():
     r = plan(load_config(scenario="joint_sine", step_start=True))
     assert r.steady_start_s == 0.0

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from pma_planner.references import (CircleReference, JointSineReference, blend_lead_in,
+from pma_planner.references import (EXCITATION_HARMONICS, CircleReference,
+                                     ExcitationReference, JointSineReference, blend_lead_in,
                                      smoothstep5)
 
 HOME = np.array([0.32, 0.0, 0.17])
@@ -37,7 +38,8 @@ def test_circle_is_entered_after_the_lead_in_and_the_step_starts_on_it():
 
 
 @pytest.mark.parametrize("make", [lambda: circle(lead_in_s=1.5),
-                                  lambda: JointSineReference(np.radians(10), 0.25, 1.5, 8.0)])
+                                  lambda: JointSineReference(np.radians(10), 0.25, 1.5, 8.0),
+                                  lambda: ExcitationReference(np.radians(6), 0.25, 1.5, 8.0)])
 def test_lead_in_starts_at_rest_and_is_c2_where_it_joins(make):
     ref = make()
     x0, v0, a0 = ref.sample(np.array([0.0]))
@@ -53,7 +55,8 @@ def test_lead_in_starts_at_rest_and_is_c2_where_it_joins(make):
 
 
 @pytest.mark.parametrize("make", [lambda: circle(lead_in_s=1.5),
-                                  lambda: JointSineReference(np.radians(10), 0.25, 1.5, 8.0)])
+                                  lambda: JointSineReference(np.radians(10), 0.25, 1.5, 8.0),
+                                  lambda: ExcitationReference(np.radians(6), 0.25, 1.5, 8.0)])
 def test_analytic_derivatives_match_finite_differences(make):
     ref = make()
     t = np.linspace(0.05, ref.end_s - 0.05, 97)
@@ -90,3 +93,17 @@ def test_blend_with_zero_lead_in_is_the_steady_reference():
     t = np.linspace(0, 1, 5)
     x, xd, _ = blend_lead_in(t, steady, np.zeros(2), 0.0)
     np.testing.assert_allclose(x[:, 0], t)
+
+
+def test_the_excitation_drives_beta_and_gamma_at_distinct_frequencies():
+    ref = ExcitationReference(np.radians(6), 0.25, 0.0, 40.0)
+    t = np.arange(0.0, 40.0, 0.01)
+    q, _, _ = ref.sample(t)
+    np.testing.assert_array_equal(q[:, [0, 3]], 0.0)              # the twists stay at 0
+    assert np.abs(q).max() <= np.radians(6) + 1e-12
+    spectra = np.abs(np.fft.rfft(q[:, [1, 2, 4, 5]], axis=0))
+    freqs = np.fft.rfftfreq(t.size, 0.01)
+    for j, (m1, m2) in enumerate(EXCITATION_HARMONICS):
+        peaks = sorted(freqs[np.argsort(spectra[:, j])[-2:]])
+        np.testing.assert_allclose(peaks, [0.25 * m1, 0.25 * m2], atol=0.03)
+    assert len({m for pair in EXCITATION_HARMONICS for m in pair}) == 8     # all distinct
