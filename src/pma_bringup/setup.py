@@ -27,6 +27,7 @@ setup(
             'pma-launch = pma_bringup.launch_runner:main',
             'pma-bag-repair = pma_bringup.bag_repair:main',
             'pma-experiment = pma_bringup.experiment:main',
+            'pma-calibrate = pma_bringup.calibrate:main',
         ],
     },
 )

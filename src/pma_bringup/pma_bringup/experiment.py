@@ -1,9 +1,13 @@
 """pma-experiment: the paper's experiments end to end, on the simulator in lockstep.
 
-For each scenario: plan once (the planner's core, the same settings the planner node gets), then
-for each controller: launch sim.launch.yaml in lockstep on the given plant with a per-run
-parameters file, record a bag, stop; compute every metric from the bag alone (ground truth
-against the recorded reference), write results.json, report.md and figures.
+First, unless --calibration says otherwise, the rig calibration: the planner's excitation run
+through the same graph, recorded, and pma-calibrate's fit of its bag (each hinge's muscle force
+scale and each ball joint's friction, from the measured joint states and pressures), written to
+calibration.yaml and given to the controller of every run after it. Then for each scenario:
+plan once (the planner's core, the same settings the planner node gets), then for each
+controller: launch sim.launch.yaml in lockstep on the given plant with a per-run parameters
+file, record a bag, stop; compute every metric from the bag alone (ground truth against the
+recorded reference), write results.json, report.md and figures.
 """
 
 import argparse
@@ -32,6 +36,10 @@ RECORDED_TOPICS = ("/reference_trajectory", "/joint_states", "/sim/ground_truth/
                    "/sim/ground_truth/end_point", "/pma/pressure_command", "/pma/pressure",
                    "/pma/tension_command", "/joint_torque_command", "/diagnostics")
 CONTROLLERS = ("ctc", "fuzzy")
+#: the calibration run: the excitation of every beta and gamma joint (pma_planner), peak 6 deg
+CALIBRATION_RUN = {"scenario": "excitation", "amplitude_rad": float(np.deg2rad(6.0)),
+                   "frequency_hz": 0.25, "duration_s": 12.0}
+CALIBRATION_LAW = "fuzzy"
 
 
 class ExperimentError(RuntimeError):
@@ -53,6 +61,13 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--amplitude-deg", type=float, default=None, help="joint-sine amplitude")
     p.add_argument("--method", choices=("ga", "dls"), default=None,
                    help="inverse kinematics of the circle (default: the planner's, ga)")
+    p.add_argument("--calibration", default="run",
+                   help="run: calibrate the controller on the plant first (an excitation run "
+                        "and pma-calibrate's fit; default); none: the uncalibrated laws; or "
+                        "a calibration file pma-calibrate wrote")
+    p.add_argument("--calibration-duration-s", type=float,
+                   default=CALIBRATION_RUN["duration_s"],
+                   help="steady part of the calibration's excitation run (s)")
     p.add_argument("--timeout-s", type=float, default=600.0,
                    help="wall-clock limit of one run")
     p.add_argument("--quiet", action="store_true", help="no progress display")
@@ -156,12 +171,15 @@ class Progress:
 
 
 def write_run_params(path: str, cfg, law: str, plant: str, sim_time_s: float,
-                     trajectory_csv: str) -> str:
+                     trajectory_csv: str, controller: Optional[dict] = None) -> str:
+    """The per-run parameters file; controller: more controller parameters (flat names, e.g.
+    a calibration's)."""
+    from .calibrate import nest
     planner = {k: getattr(cfg, k) for k in cfg.__dataclass_fields__}
     planner["trajectory_file"] = trajectory_csv
     data = {
         "planner": {"ros__parameters": planner},
-        "controller": {"ros__parameters": {"law": law}},
+        "controller": {"ros__parameters": {"law": law, **nest(controller or {})}},
         "mujoco_sim": {"ros__parameters": {"plant_file": plant, "max_sim_time_s": sim_time_s}},
         # What the metrics and a later look need; the simulator builds no topic nobody hears.
         "recorder": {"ros__parameters": {"topics": list(RECORDED_TOPICS)}},
@@ -246,10 +264,12 @@ def evaluate(bag: str, model: ShoulderModel, lead_in_s: float) -> (dict, dict):
     return metrics, series
 
 
-def analysis_notes(model: ShoulderModel, plant, runs: List[dict]) -> List[str]:
+def analysis_notes(model: ShoulderModel, plant, runs: List[dict],
+                   calibration: Optional[dict] = None) -> List[str]:
     """What bounds the joint errors on this plant: the valve lag caps the loop's bandwidth, so a
     torque the model does not know (Coulomb friction, the plant's heavier links and weaker
-    muscles) leaves an error of about d / (M_jj kp_j) on a joint of inertia M_jj."""
+    muscles) leaves an error of about d / (M_jj kp_j) on a joint of inertia M_jj, unless a
+    calibration tells the controller what it is."""
     import yaml as _yaml
     from pma_description.paths import package_file
     with open(package_file("pma_control", "config", "controller.yaml"), encoding="utf-8") as f:
@@ -265,16 +285,37 @@ def analysis_notes(model: ShoulderModel, plant, runs: List[dict]) -> List[str]:
         "bandwidth with 30 deg phase margin behind what the filter leaves) and add integral "
         "action (ki = %g) against the plant's heavier links and weaker muscles."
         % (kp[0], ctl["kd"][0], ctl["ki"][0]),
-        "Scale of the error Coulomb friction alone (%g N m on every joint axis) leaves at that "
-        "bandwidth without integral action, F_c / (M_jj Kp), at home: " % fc + ", ".join(
-            f"{n} {v:.2f} deg" for n, v in zip(model.joint_names, floor))
+        "Uncalibrated, Coulomb friction alone (%g N m on every joint axis) leaves an error of "
+        "the scale F_c / (M_jj Kp) at that bandwidth without integral action, at home: " % fc
+        + ", ".join(f"{n} {v:.2f} deg" for n, v in zip(model.joint_names, floor))
         + ". The x joints (twist of the scapula and of the humerus about the arm) have inertias "
         "of %.4f and %.5f kg m^2, several times below the y and z joints', so the same friction "
-        "and the same unmodelled gravity cost them several times the error. The integral "
-        "action removes the steady part, not the part that flips at every velocity reversal; "
-        "the paper's 0.109 deg (scapula x) and 0.390 deg (humerus x) were simulated without "
-        "friction or valve dynamics." % (m_diag[0], m_diag[3]),
+        "costs them several times the error; the integral action removes the steady part, not "
+        "the part that flips at every velocity reversal. Uncalibrated, the joint sine's fuzzy "
+        "figures miss the paper's on scapula x and y and humerus x (pma_bringup "
+        "test_paper_bar.py); the paper simulated neither friction nor valves."
+        % (m_diag[0], m_diag[3]),
     ]
+    if calibration and "force_scale_per_hinge" in calibration:
+        k = calibration["force_scale_per_hinge"]
+        c, b = calibration["friction.coulomb_nm"], calibration["friction.viscous_nm_s_rad"]
+        s = float(plant.mass_scale)
+        notes.append(
+            "Calibration (the excitation run, pma-calibrate): muscle force scale %.3f (scapula) "
+            "and %.3f (humerus); Coulomb friction %.4f and %.4f N m, viscous %.4f and %.4f "
+            "N m s/rad (scapula, humerus ball joint). The plant file has muscles x %g and links "
+            "x %g, friction %g N m and %g N m s/rad: in the model's units (a torque the model's "
+            "dynamics asks for) that is a force scale of %.3f and friction of %.4f and %.4f. "
+            "Every run after it cancels that friction at the reference velocity qd_d + %g e and "
+            "divides each muscle's tension by its scale."
+            % (k[0], k[1], c[0], c[3], b[0], b[3], plant.pma_force_scale, s, fc,
+               plant.joint_viscous_friction, plant.pma_force_scale / s, fc / s,
+               plant.joint_viscous_friction / s, ctl["friction"]["reference_gain"]))
+    elif calibration:
+        notes.append(f"Calibration from {calibration.get('file')} given to every run.")
+    else:
+        notes.append("Uncalibrated runs (--calibration none): the paper's laws with the lag "
+                     "compensation and integral action only.")
     by = {(r["scenario"], r["controller"]): r for r in runs}
     if ("joint_sine", "ctc") in by and ("joint_sine", "fuzzy") in by:
         a = by[("joint_sine", "ctc")]["joint_rms_error_deg"]
@@ -285,8 +326,8 @@ def analysis_notes(model: ShoulderModel, plant, runs: List[dict]) -> List[str]:
             f"{len(better)} of 6 joints ({', '.join(better) or 'none'}). The fuzzy tuning moves "
             "Kp and Kd by at most 30 % (more would break the phase margin the valve lag leaves), "
             "so on this plant it refines computed torque rather than beating it by the paper's "
-            "margins; the paper's computed torque had no lag compensation and no integral "
-            "action, which is where its larger errors came from.")
+            "margins; the paper's computed torque had no lag compensation, no integral action "
+            "and no calibration, which is where its larger errors came from.")
     return notes
 
 
@@ -299,9 +340,61 @@ def main(argv: Optional[List[str]] = None) -> int:
         return 2
 
 
-def _main(args) -> int:
+def plan_run(cfg, model: ShoulderModel, out: str, name: str):
+    """Plan one scenario into OUT/plan_<name>/; returns (plan, trajectory CSV, simulated time)."""
     from pma_planner.output import write_outputs, write_csv
     from pma_planner.plan import PlanningError, plan
+    print(f"planning {name} ({cfg.method if cfg.scenario == 'circle' else 'analytic'})...",
+          flush=True)
+    try:
+        result = plan(cfg, model)
+    except PlanningError as exc:
+        raise ExperimentError(f"planning {name}: {exc}") from None
+    plan_dir = os.path.join(out, f"plan_{name}")
+    os.makedirs(plan_dir, exist_ok=True)
+    write_outputs(result, plan_dir)
+    csv = write_csv(result, os.path.join(plan_dir, "trajectory.csv"))
+    return result, csv, float(result.t[-1]) + 0.2   # the reference, then a short hold at its end
+
+
+def calibration_params(args, out: str, plant: str, model: ShoulderModel):
+    """(controller parameters, summary for results.json) of --calibration."""
+    from pma_control.calibration import CalibrationError
+    from pma_planner.config import load_config
+    from .calibrate import (CalibrationInputError, calibrate_bag, format_calibration,
+                            load_calibration_params, write_calibration)
+    if args.calibration == "none":
+        return {}, None
+    if args.calibration != "run":
+        try:
+            flat = load_calibration_params(args.calibration, model.n_muscles)
+            return flat, {"file": os.path.abspath(args.calibration)}
+        except CalibrationInputError as exc:
+            raise ExperimentError(str(exc)) from None
+    try:
+        cfg = load_config().with_(**{**CALIBRATION_RUN,
+                                     "duration_s": args.calibration_duration_s}).validate()
+    except ValueError as exc:
+        raise ExperimentError(f"calibration run: {exc}") from None
+    _, csv, sim_time = plan_run(cfg, model, out, "calibration")
+    params = write_run_params(os.path.join(out, "calibration_params.yaml"), cfg,
+                              CALIBRATION_LAW, plant, sim_time, csv)
+    print(f"running calibration ({sim_time:.1f} s simulated, lockstep)", flush=True)
+    bag = run_graph(out, "calibration", params, sim_time, args.timeout_s, args.quiet,
+                    args.verbose)
+    try:
+        cal = calibrate_bag(bag, model)
+    except (CalibrationError, CalibrationInputError) as exc:
+        raise ExperimentError(f"calibration: {exc}") from None
+    write_calibration(os.path.join(out, "calibration.yaml"), cal, "the bag calibration/")
+    print(format_calibration(cal, model.joint_names), flush=True)
+    return cal.controller_params(), {**cal.summary(), "bag": "calibration",
+                                     "file": "calibration.yaml", "law": CALIBRATION_LAW,
+                                     "reference": {**CALIBRATION_RUN,
+                                                   "duration_s": cfg.duration_s}}
+
+
+def _main(args) -> int:
     from pma_sim.plant_file import load_plant
 
     out = prepare_out_dir(args.out)
@@ -316,24 +409,15 @@ def _main(args) -> int:
     model = ShoulderModel.load()
     runs: List[dict] = []
     started = time.monotonic()
+    calibrated, calibration = calibration_params(args, out, plant, model)
     for scenario in scenarios:
         cfg = planner_settings(args, scenario)
-        print(f"planning {scenario} ({cfg.method if scenario == 'circle' else 'analytic'})...",
-              flush=True)
-        try:
-            result = plan(cfg, model)
-        except PlanningError as exc:
-            raise ExperimentError(f"planning {scenario}: {exc}") from None
-        plan_dir = os.path.join(out, f"plan_{scenario}")
-        os.makedirs(plan_dir, exist_ok=True)
-        write_outputs(result, plan_dir)
-        csv = write_csv(result, os.path.join(plan_dir, "trajectory.csv"))
+        result, csv, sim_time = plan_run(cfg, model, out, scenario)
         print(result.error_table(), flush=True)
-        sim_time = float(result.t[-1]) + 0.2     # the reference, then a short hold at its end
         for law in controllers:
             name = f"{scenario}_{law}"
             params = write_run_params(os.path.join(out, f"{name}_params.yaml"), cfg, law,
-                                      plant, sim_time, csv)
+                                      plant, sim_time, csv, calibrated)
             print(f"running {name} ({sim_time:.1f} s simulated, lockstep)", flush=True)
             bag = run_graph(out, name, params, sim_time, args.timeout_s, args.quiet,
                             args.verbose)
@@ -348,11 +432,13 @@ def _main(args) -> int:
                          "plant": os.path.basename(plant),
                          "duration_s": float(series["t"][-1]) if len(series["t"]) else 0.0,
                          "bag": name, **metrics, "figure": fig,
+                         "calibrated": bool(calibrated),
                          "planning": result.summary()})
-    results = {"runs": runs, "wall_time_s": time.monotonic() - started}
+    results = {"runs": runs, "calibration": calibration,
+               "wall_time_s": time.monotonic() - started}
     with open(os.path.join(out, "results.json"), "w", encoding="utf-8") as f:
         json.dump(results, f, indent=2)
-    report = write_report(out, results, notes=analysis_notes(model, plant_cfg, runs))
+    report = write_report(out, results, notes=analysis_notes(model, plant_cfg, runs, calibration))
     print()
     print(markdown_table(["run", "figure", "this stack", "paper", "at least as good"],
                          comparison_rows(runs)))

@@ -133,6 +133,26 @@ def write_report(out_dir: str, results: dict, notes: List[str]) -> str:
              "measured after the lead-in; the lead-in is reported separately.", "",
              "## Side by side with the paper", "",
              markdown_table(header, comparison_rows(runs)), ""]
+    cal = results.get("calibration")
+    if cal and "force_scale_per_hinge" in cal:
+        lines += ["## Rig calibration", "",
+                  f"Fitted from the bag `{cal['bag']}` ({cal['samples']} samples of the "
+                  f"{cal['reference']['scenario']} reference under the {cal['law']} law) and "
+                  f"given to every run below (`{cal['file']}`).", "",
+                  markdown_table(["", "scapula", "humerus"], [
+                      ["muscle force scale", *(f"{v:.3f}" for v in cal["force_scale_per_hinge"])],
+                      ["Coulomb friction (N m)", f"{cal['friction.coulomb_nm'][0]:.4f}",
+                       f"{cal['friction.coulomb_nm'][3]:.4f}"],
+                      ["viscous friction (N m s/rad)",
+                       f"{cal['friction.viscous_nm_s_rad'][0]:.4f}",
+                       f"{cal['friction.viscous_nm_s_rad'][3]:.4f}"]]), "",
+                  "RMS torque residual per joint (N m), fitted against uncalibrated: " + ", ".join(
+                      f"{a:.4f} / {b:.4f}" for a, b in zip(cal["rms_residual_nm"],
+                                                          cal["rms_uncalibrated_nm"])), ""]
+    elif cal:
+        lines += ["## Rig calibration", "", f"From `{cal['file']}`.", ""]
+    else:
+        lines += ["## Rig calibration", "", "None (`--calibration none`).", ""]
     lines += ["## Every run", ""]
     for run in runs:
         lines.append(f"### {run['scenario']} / {run['controller']}")

@@ -21,12 +21,19 @@ def _run(args, env, timeout=300):
                           capture_output=True, text=True, timeout=timeout)
 
 
-def test_short_experiment_writes_a_bag_results_and_a_report(tmp_path):
+@pytest.fixture(scope="module")
+def short_experiment(tmp_path_factory):
+    """The main job, short: the calibration run (4 s of excitation), its fit, one joint sine."""
     _, env = installed_graph("sim.launch.yaml")
-    out = tmp_path / "out"
+    out = tmp_path_factory.mktemp("experiment") / "out"
     res = _run(["--scenario", "joint_sine", "--controller", "fuzzy", "--duration-s", "0.6",
-                "--out", str(out), "--quiet"], env)
+                "--calibration-duration-s", "4", "--out", str(out), "--quiet"], env)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    return out, res, env
+
+
+def test_short_experiment_writes_a_bag_results_and_a_report(short_experiment):
+    out, res, _ = short_experiment
     results = json.loads((out / "results.json").read_text())
     (run,) = results["runs"]
     assert SCHEMA <= set(run)
@@ -48,6 +55,93 @@ def test_short_experiment_writes_a_bag_results_and_a_report(tmp_path):
     assert (out / "report.md").read_text().count("joint_sine / fuzzy") >= 1
     assert (out / run["figure"]).stat().st_size > 10_000
     assert "at least as good" in res.stdout
+
+
+def test_the_experiment_calibrates_first_and_every_run_uses_it(short_experiment):
+    from pma_bringup.calibrate import load_calibration_params
+    out, res, _ = short_experiment
+    results = json.loads((out / "results.json").read_text())
+    cal = results["calibration"]
+    # the benchmark plant: muscles x 0.9, links x 1.15 -> 0.78 in the model's units; friction
+    # 0.05 N m -> 0.043 (a 4 s excitation; the 12 s of make experiment fit closer)
+    assert all(0.6 < k < 0.95 for k in cal["force_scale_per_hinge"]), cal
+    assert all(0.02 < c < 0.07 for c in cal["friction.coulomb_nm"]), cal
+    assert all(a < 0.3 * b for a, b in zip(cal["rms_residual_nm"], cal["rms_uncalibrated_nm"]))
+    flat = load_calibration_params(str(out / cal["file"]), 10)
+    assert flat["muscle_force_scale"] == pytest.approx(
+        [cal["force_scale_per_hinge"][0]] * 4 + [cal["force_scale_per_hinge"][1]] * 6)
+    (run,) = results["runs"]
+    assert run["calibrated"]
+    import yaml
+    params = yaml.safe_load((out / "joint_sine_fuzzy_params.yaml").read_text())
+    ctl = params["controller"]["ros__parameters"]
+    assert ctl["friction"]["coulomb_nm"] == pytest.approx(cal["friction.coulomb_nm"])
+    assert ctl["muscle_force_scale"] == pytest.approx(flat["muscle_force_scale"])
+    assert "## Rig calibration" in (out / "report.md").read_text()
+    assert read_topics(out / cal["bag"])["/pma/pressure"]          # the bag it was fitted from
+
+
+def test_pma_calibrate_fits_a_bag_and_refuses_what_it_cannot_use(short_experiment, tmp_path):
+    out, _, env = short_experiment
+    target = tmp_path / "cal.yaml"
+    res = subprocess.run([sys.executable, "-m", "pma_bringup.calibrate", str(out / "calibration"),
+                          "--out", str(target)], env=env, capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert "muscle force scale per hinge" in res.stdout
+    from pma_bringup.calibrate import load_calibration_params
+    again = load_calibration_params(str(target), 10)
+    first = json.loads((out / "results.json").read_text())["calibration"]
+    assert again["friction.coulomb_nm"] == pytest.approx(first["friction.coulomb_nm"])
+    still = _still_arm_bag(tmp_path / "still")
+    for args, message in ((["--out", str(tmp_path / "x.yaml"), str(tmp_path / "nothing")],
+                           "bag not found"),
+                          ([still, "--out", str(tmp_path / "y.yaml")], "hardly moved"),
+                          ([str(out / "joint_sine_fuzzy" / "metadata.yaml")], "bag not found")):
+        res = subprocess.run([sys.executable, "-m", "pma_bringup.calibrate"] + args, env=env,
+                             capture_output=True, text=True, timeout=120)
+        assert res.returncode == 2 and message in res.stderr, res.stderr
+
+
+def _still_arm_bag(path):
+    """A bag of 2 s of an arm at rest under constant pressures (nothing to fit)."""
+    import numpy as np
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from pma_bringup import bag
+    from pma_description import JOINT_NAMES, ShoulderModel
+    ts = bag.typestore()
+    T, H = ts.types["builtin_interfaces/msg/Time"], ts.types["std_msgs/msg/Header"]
+    JS = ts.types["sensor_msgs/msg/JointState"]
+    muscles = list(ShoulderModel.load().muscle_names)
+    with Writer(str(path), version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        cj = w.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=ts)
+        cp = w.add_connection("/pma/pressure", "sensor_msgs/msg/JointState", typestore=ts)
+        for i in range(1000):
+            head = H(T(i // 500, (i % 500) * 2000000), "")
+            w.write(cj, i * 2000000, ts.serialize_cdr(JS(
+                head, list(JOINT_NAMES), np.zeros(6), np.zeros(6), np.zeros(6)), JS.__msgtype__))
+            w.write(cp, i * 2000000, ts.serialize_cdr(JS(
+                head, muscles, np.zeros(0), np.zeros(0), np.full(10, 1e5)), JS.__msgtype__))
+    return str(path)
+
+
+def test_a_calibration_file_is_checked_before_anything_runs(tmp_path):
+    _, env = installed_graph("sim.launch.yaml")
+    cases = {"unknown.yaml": ("controller:\n  ros__parameters:\n    kp: [1, 1, 1, 1, 1, 1]\n",
+                              "unknown keys"),
+             "short.yaml": ("controller:\n  ros__parameters:\n    muscle_force_scale: [1.0]\n",
+                            "muscle_force_scale has 1 values"),
+             "negative.yaml": ("controller:\n  ros__parameters:\n    friction:\n"
+                               "      coulomb_nm: [-1, 0, 0, 0, 0, 0]\n", "coulomb_nm"),
+             "notyaml.yaml": ("[[[", "not a controller parameters file")}
+    for name, (text, message) in cases.items():
+        (tmp_path / name).write_text(text)
+        res = _run(["--calibration", str(tmp_path / name), "--out", str(tmp_path / "o")], env)
+        assert res.returncode == 2 and message in res.stderr, (name, res.stderr)
+    res = _run(["--calibration", str(tmp_path / "absent.yaml"), "--out", str(tmp_path / "o")],
+               env)
+    assert res.returncode == 2 and "absent.yaml" in res.stderr
+    assert not os.path.exists(tmp_path / "o" / "results.json")
 
 
 def test_bad_arguments_fail_before_anything_runs(tmp_path):

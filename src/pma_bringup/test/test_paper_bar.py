@@ -1,11 +1,13 @@
-"""Why three joint-sine figures miss the paper's bar: the benchmark plant's Coulomb friction.
+"""The paper's bar on the joint sine, in process: missed uncalibrated, met calibrated.
 
 In process (the lockstep experiment's semantics: one controller step on each 2 ms state), the
 joint sine of `make experiment` (10 deg, 0.25 Hz, after a 2 s lead-in) under the fuzzy law on
-the benchmark plant, and on the same plant with its Coulomb friction alone removed. With the
-friction the scapula's max errors stay above the paper's Table figures (0.109, 0.260, 0.481 deg);
-without it, all three scapula figures are within them: the friction, not the controller's
-structure, sets the floor (README, Results).
+the benchmark plant. Uncalibrated, the scapula's max errors stay above the paper's Table figures
+(0.109, 0.260, 0.481 deg); with the plant's Coulomb friction alone removed all three are within
+them: the friction, not the controller's structure, sets that floor. With the calibration
+fitted from an excitation run on the same plant (pma_control calibration.py: friction
+compensated at the reference velocity, each hinge's muscle force scale), every one of the six
+figures is within the paper's (README, Results).
 """
 
 from dataclasses import replace
@@ -18,34 +20,55 @@ from pma_control.controller_core import ControllerCore
 from pma_control.reference import Trajectory
 from pma_description import ShoulderModel
 from pma_description.paths import package_file
-from pma_planner.references import JointSineReference
+from pma_control.calibration import fit_calibration
+from pma_planner.references import ExcitationReference, JointSineReference
 from pma_sim.plant import Plant
 from pma_sim.plant_file import load_plant
 
 PAPER_FUZZY_SCAPULA_DEG = np.array([0.109, 0.260, 0.481])
+PAPER_FUZZY_DEG = np.r_[PAPER_FUZZY_SCAPULA_DEG, 0.390, 0.398, 0.486]
+BENCHMARK = package_file("pma_bringup", "config", "plant_benchmark.yaml")
 AMPLITUDE, FREQUENCY, LEAD_IN, DURATION = 0.1745, 0.25, 2.0, 12.0
 
 
-def joint_sine_errors(**plant_changes):
-    """Max |e| per joint (deg) after the lead-in, on the benchmark plant with changes."""
-    model = ShoulderModel.load()
-    core = ControllerCore(model, default_config(law="fuzzy"))
-    config = replace(load_plant(package_file("pma_bringup", "config", "plant_benchmark.yaml")),
-                     **plant_changes)
+def _loop(model, controller_params, plant_config, ref, seconds, each_step):
+    """The controller (defaults + params) on the plant along ref, each_step(plant, core)."""
+    core = ControllerCore(model, default_config(law="fuzzy", **controller_params))
     p0 = model.muscle_pressure(np.full(model.n_muscles, model.params.pretension_n), np.zeros(6))
-    plant = Plant(model.params, config, 1000.0, p0)
-    ref = JointSineReference(AMPLITUDE, FREQUENCY, LEAD_IN, DURATION)
-    t = np.arange(0.0, LEAD_IN + DURATION + 1e-9, 0.01)
+    plant = Plant(model.params, plant_config, 1000.0, p0)
+    t = np.arange(0.0, seconds + 1e-9, 0.01)
     core.set_reference(Trajectory.from_arrays(t, *ref.sample(t)))
-    worst = np.zeros(6)
-    for _ in range(int((LEAD_IN + DURATION) / 0.002)):
+    for _ in range(int(seconds / 0.002)):
         cmd = core.step(plant.time, *plant.joint_states())
+        each_step(plant, core)
         plant.step(cmd.pressures, 2)
+    return core
+
+
+def joint_sine_errors(controller_params=None, **plant_changes):
+    """Max |e| per joint (deg) after the lead-in, on the benchmark plant with changes."""
+    ref = JointSineReference(AMPLITUDE, FREQUENCY, LEAD_IN, DURATION)
+    worst = np.zeros(6)
+
+    def track(plant, core):
         if plant.time >= LEAD_IN:
             q_ref = ref.sample(np.array([plant.time]))[0][0]
-            worst = np.maximum(worst, np.abs(plant.ground_truth()[0] - q_ref))
+            worst[:] = np.maximum(worst, np.abs(plant.ground_truth()[0] - q_ref))
+    core = _loop(ShoulderModel.load(), controller_params or {},
+                 replace(load_plant(BENCHMARK), **plant_changes), ref, LEAD_IN + DURATION, track)
     assert core.stats["recoveries"] == 0 and core.stats["approaches"] == 0
     return np.degrees(worst)
+
+
+def calibrate_in_process():
+    """The experiment's calibration run in process: the excitation, the measured joint states
+    and pressures, the fit."""
+    model = ShoulderModel.load()
+    rows = []
+    _loop(model, {}, load_plant(BENCHMARK), ExcitationReference(np.radians(6.0), 0.25, 2.0, 12.0),
+          14.0, lambda plant, core: rows.append((*plant.joint_states(), plant.pressure.copy())))
+    q, qd, p = (np.array(x) for x in zip(*rows[500:]))
+    return fit_calibration(model, q, qd, p, 0.002)
 
 
 @pytest.mark.parametrize("friction_nm", [0.05, 0.0])
@@ -56,3 +79,15 @@ def test_the_scapula_figures_are_set_by_coulomb_friction(friction_nm):
         assert err[0] > 3 * PAPER_FUZZY_SCAPULA_DEG[0]          # the miss of the benchmark
     else:
         assert np.all(err[:3] <= PAPER_FUZZY_SCAPULA_DEG), err[:3]
+
+
+def test_calibrated_the_fuzzy_joint_sine_meets_the_paper_on_every_joint():
+    cal = calibrate_in_process()
+    # the plant's muscles x 0.9 and links x 1.15: 0.78 in the model's units; friction 0.05 N m
+    # -> 0.043 (the fit: about 0.72 and 0.037, the centre of mass offset and the IMU's sampling
+    # take the rest)
+    assert np.all(np.abs(cal.force_scale - 0.9 / 1.15) < 0.12), cal.force_scale
+    assert np.all(np.abs(cal.friction.coulomb_nm - 0.05 / 1.15) < 0.015), cal.friction
+    err = joint_sine_errors(cal.controller_params())
+    print(f"calibrated: max |e| (deg) {np.round(err, 3)} (paper {PAPER_FUZZY_DEG})")
+    assert np.all(err <= PAPER_FUZZY_DEG), err

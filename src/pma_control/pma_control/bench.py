@@ -22,11 +22,18 @@ import time
 import numpy as np
 
 
-def _core(model, law: str, solver: str):
-    """A core with the node's defaults (config/controller.yaml), law and solver given."""
+#: a calibration like make experiment's on the benchmark plant (friction on, muscles x 0.72)
+CALIBRATION = {"friction.coulomb_nm": [0.037] * 6, "friction.viscous_nm_s_rad": [0.048] * 6,
+               "muscle_force_scale": [0.72] * 10}
+
+
+def _core(model, law: str, solver: str, calibrated: bool = False):
+    """A core with the node's defaults (config/controller.yaml), law and solver given, and a
+    rig calibration if calibrated."""
     from .config_file import default_config
     from .controller_core import ControllerCore
-    return ControllerCore(model, default_config(law=law, allocation_solver=solver))
+    return ControllerCore(model, default_config(law=law, allocation_solver=solver,
+                                                **(CALIBRATION if calibrated else {})))
 
 
 def _trajectory():
@@ -45,8 +52,8 @@ def _percentiles(samples_s):
     return float(np.median(us)), float(np.percentile(us, 99))
 
 
-def step_timing(model, law="fuzzy", solver="active_set", steps=4000, seed=0):
-    core = _core(model, law, solver)
+def step_timing(model, law="fuzzy", solver="active_set", steps=4000, seed=0, calibrated=False):
+    core = _core(model, law, solver, calibrated)
     traj = _trajectory()
     core.set_reference(traj, 0.0)
     rng = np.random.default_rng(seed)
@@ -215,9 +222,10 @@ def bench() -> dict:
     out["step_fuzzy_active_set_us_median"], out["step_fuzzy_active_set_us_p99"], \
         out["step_fuzzy_active_set_cpu_us_median"] = best
     out["step_fuzzy_active_set_us_median_of_repeats"] = [r[0] for r in reps]
-    for law, solver in (("ctc", "active_set"), ("fuzzy", "proxsuite")):
-        med, p99, cpu = step_timing(model, law, solver)
-        key = f"step_{law}_{solver}"
+    for law, solver, cal in (("ctc", "active_set", False), ("fuzzy", "proxsuite", False),
+                             ("fuzzy", "active_set", True)):
+        med, p99, cpu = step_timing(model, law, solver, calibrated=cal)
+        key = f"step_{law}_{solver}" + ("_calibrated" if cal else "")
         out[key + "_us_median"], out[key + "_us_p99"], out[key + "_cpu_us_median"] = \
             med, p99, cpu
     parts = step_parts(model)
@@ -227,9 +235,10 @@ def bench() -> dict:
     out["step_in_ufunc_calls"] = med / ufunc_us
     print("pma_control benchmark (in process, one controller step = reference + fuzzy tuning + "
           "computed torque + allocation + pressures):")
-    for law, solver in (("fuzzy", "active_set"), ("ctc", "active_set"), ("fuzzy", "proxsuite")):
-        key = f"step_{law}_{solver}"
-        print(f"  step {law:5s} / {solver:10s}: median {out[key + '_us_median']:7.1f} us, "
+    for law, solver, cal in (("fuzzy", "active_set", ""), ("ctc", "active_set", ""),
+                             ("fuzzy", "proxsuite", ""), ("fuzzy", "active_set", "_calibrated")):
+        key = f"step_{law}_{solver}{cal}"
+        print(f"  step {law:5s} / {solver:10s}{' calibrated' if cal else '':11s}: median {out[key + '_us_median']:7.1f} us, "
               f"p99 {out[key + '_us_p99']:7.1f} us (thread CPU median "
               f"{out[key + '_cpu_us_median']:.1f} us)")
     meds = out["step_fuzzy_active_set_us_median_of_repeats"]

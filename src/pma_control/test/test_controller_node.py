@@ -385,6 +385,22 @@ def test_parameters_are_validated_and_applied_live(harness):
     assert node.core.config.law == "ctc" and node.core.config.kp[0] == 500.0
 
 
+def test_a_calibration_is_taken_live_and_a_bad_one_refused(harness):
+    node = harness.node
+    bad = node.set_parameters([Parameter("muscle_force_scale", value=[0.8] * 6)])[0]
+    assert not bad.successful and "10 values" in bad.reason
+    bad = node.set_parameters([Parameter("muscle_force_scale", value=[0.0] * 10)])[0]
+    assert not bad.successful
+    bad = node.set_parameters([Parameter("friction.coulomb_nm", value=[0.05] * 5)])[0]
+    assert not bad.successful and "6 values" in bad.reason
+    assert node.core.muscles.force_scale is None and node.core._friction is None
+    good = node.set_parameters([Parameter("friction.coulomb_nm", value=[0.04] * 6),
+                                Parameter("muscle_force_scale", value=[0.75] * 10)])
+    assert all(r.successful for r in good)
+    np.testing.assert_array_equal(node.core.config.friction.coulomb_nm, 0.04)
+    np.testing.assert_array_equal(node.core.muscles.force_scale, 0.75)
+
+
 @pytest.mark.parametrize("harness", [{"use_sim_time": True, "joint_state_timeout_s": 0.2}],
                          indirect=True)
 def test_sim_time_stopping_with_the_simulator_is_noticed_by_the_watchdog(harness):

@@ -1,0 +1,198 @@
+"""pma-calibrate: the controller's rig calibration from a recorded run (a rosbag2 bag).
+
+    pma-calibrate BAG [--out calibration.yaml] [--per-axis] [--velocity-rad-s 0.01]
+
+Reads the measured joint states (`/joint_states`) and muscle pressures (`/pma/pressure`) of the
+bag, as the rig's gyroscopes and valves report them, resamples them onto one time grid, fits
+each hinge's muscle force scale and each ball joint's friction (pma_control calibration.py) and
+writes a parameters file for the controller node, to pass after config/controller.yaml:
+
+    ros2 run pma_control controller --ros-args --params-file calibration.yaml
+
+Record the `excitation` scenario of the planner for it (pma-experiment does, before its runs).
+"""
+
+import argparse
+import os
+import sys
+from typing import Dict, List, Optional
+
+import numpy as np
+import yaml
+
+from pma_description import ShoulderModel
+
+TOPICS = ("/joint_states", "/pma/pressure")
+
+
+class CalibrationInputError(ValueError):
+    pass
+
+
+def _stamp(header) -> float:
+    return header.stamp.sec + 1e-9 * header.stamp.nanosec
+
+
+def read_calibration_series(bag_dir: str, joint_names: List[str], muscle_names: List[str]):
+    """(q, qd, pressures, dt): the bag's measured joint states and pressures on one uniform grid
+    (the joint states' median period), over the time both are recorded."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    if not os.path.isdir(bag_dir):
+        raise CalibrationInputError(f"bag not found: {bag_dir}")
+    store = get_typestore(Stores.ROS2_JAZZY)
+    tj, qj, vj, tp, pp = [], [], [], [], []
+    with Reader(bag_dir) as reader:
+        conns = [c for c in reader.connections if c.topic in TOPICS]
+        for conn, _, raw in reader.messages(connections=conns):
+            msg = store.deserialize_cdr(raw, conn.msgtype)
+            names = list(msg.name)
+            if conn.topic == "/joint_states":
+                if sorted(names) != sorted(joint_names) or len(msg.position) != len(names) \
+                        or len(msg.velocity) != len(names):
+                    continue
+                idx = [names.index(n) for n in joint_names]
+                tj.append(_stamp(msg.header))
+                qj.append(np.asarray(msg.position)[idx])
+                vj.append(np.asarray(msg.velocity)[idx])
+            else:
+                if sorted(names) != sorted(muscle_names) or len(msg.effort) != len(names):
+                    continue
+                tp.append(_stamp(msg.header))
+                pp.append(np.asarray(msg.effort)[[names.index(n) for n in muscle_names]])
+    for topic, got in zip(TOPICS, (tj, tp)):
+        if len(got) < 2:
+            raise CalibrationInputError(f"{bag_dir}: {len(got)} usable {topic} messages; record "
+                                        f"{' and '.join(TOPICS)}")
+    tj, qj, vj = _sorted_unique(np.array(tj), np.array(qj), np.array(vj))
+    tp, pp = _sorted_unique(np.array(tp), np.array(pp))
+    dt = float(np.median(np.diff(tj)))
+    start, end = max(tj[0], tp[0]), min(tj[-1], tp[-1])
+    if not end - start > 100 * dt:
+        raise CalibrationInputError(f"{bag_dir}: joint states and pressures overlap for only "
+                                    f"{max(end - start, 0.0):.3f} s")
+    grid = np.arange(start, end, dt)
+
+    def resample(t, x):
+        return np.column_stack([np.interp(grid, t, col) for col in x.T])
+    return resample(tj, qj), resample(tj, vj), resample(tp, pp), dt
+
+
+def _sorted_unique(t, *series):
+    order = np.argsort(t, kind="stable")
+    t = t[order]
+    keep = np.r_[True, np.diff(t) > 0]
+    return (t[keep],) + tuple(s[order][keep] for s in series)
+
+
+def nest(flat: Dict[str, object]) -> dict:
+    """{"friction.coulomb_nm": x} -> {"friction": {"coulomb_nm": x}} (a parameters file's form)."""
+    out: dict = {}
+    for name, value in flat.items():
+        node = out
+        *parents, leaf = name.split(".")
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = value
+    return out
+
+
+def write_calibration(path: str, cal, source: str) -> str:
+    """A controller parameters file of the calibration, with what it was fitted from."""
+    s = cal.summary()
+    header = [f"# Rig calibration of the controller, fitted by pma-calibrate from {source}",
+              f"# ({s['samples']} samples; per joint RMS torque residual (N m): "
+              f"{', '.join(f'{v:.4f}' for v in s['rms_residual_nm'])},",
+              "#  uncalibrated: " + ", ".join(f"{v:.4f}" for v in s["rms_uncalibrated_nm"])
+              + ")", "# Pass it after config/controller.yaml: --params-file " +
+              os.path.basename(path), ""]
+    data = {"controller": {"ros__parameters": nest(cal.controller_params())}}
+    with open(path, "w", encoding="utf-8") as f:
+        f.write("\n".join(header))
+        yaml.safe_dump(data, f, sort_keys=False)
+    return path
+
+
+def load_calibration_params(path: str, n_muscles: Optional[int] = None) -> Dict[str, object]:
+    """The controller parameters (flat names) of a calibration file, checked as the controller
+    would check them (n_muscles: the muscle_force_scale's length); errors name the file."""
+    from pma_description.nested import flatten
+    try:
+        with open(path, encoding="utf-8") as f:
+            data = yaml.safe_load(f)
+        flat = flatten(data["controller"]["ros__parameters"])
+    except OSError as exc:
+        raise CalibrationInputError(f"calibration file: {exc}") from None
+    except (yaml.YAMLError, KeyError, TypeError, AttributeError):
+        raise CalibrationInputError(f"calibration file {path}: not a controller parameters "
+                                    "file (controller: ros__parameters: ...)") from None
+    allowed = {"friction.coulomb_nm", "friction.viscous_nm_s_rad", "friction.velocity_rad_s",
+               "friction.reference_gain", "muscle_force_scale"}
+    unknown = set(flat) - allowed
+    if unknown:
+        raise CalibrationInputError(f"calibration file {path}: unknown keys {sorted(unknown)} "
+                                    f"(allowed: {sorted(allowed)})")
+    from pma_control.config_file import config_from_params, default_params
+    params = default_params()
+    params.update(flat)
+    try:
+        config_from_params(params)
+        scale = params["muscle_force_scale"]
+        if n_muscles is not None and len(scale) != n_muscles:
+            raise ValueError(f"muscle_force_scale has {len(scale)} values, the shoulder "
+                             f"{n_muscles} muscles")
+        if not all(0.05 <= float(v) <= 5.0 for v in scale):
+            raise ValueError(f"muscle_force_scale {scale}: out of range [0.05, 5]")
+    except (ValueError, TypeError) as exc:
+        raise CalibrationInputError(f"calibration file {path}: {exc}") from None
+    return flat
+
+
+def calibrate_bag(bag_dir: str, model: ShoulderModel, per_axis: bool = False,
+                  velocity_rad_s: float = 0.01):
+    from pma_control.calibration import fit_calibration
+    q, qd, p, dt = read_calibration_series(bag_dir, list(model.joint_names),
+                                           list(model.muscle_names))
+    return fit_calibration(model, q, qd, p, dt, velocity_rad_s=velocity_rad_s,
+                           per_axis=per_axis)
+
+
+def format_calibration(cal, joint_names) -> str:
+    s = cal.summary()
+    lines = [f"muscle force scale per hinge: scapula {s['force_scale_per_hinge'][0]:.3f}, "
+             f"humerus {s['force_scale_per_hinge'][1]:.3f}",
+             "friction per body axis: " + ", ".join(
+                 f"{n} c {c:.4f} N m b {b:.4f} N m s/rad" for n, c, b in zip(
+                     joint_names, s["friction.coulomb_nm"], s["friction.viscous_nm_s_rad"])),
+             "RMS torque residual (N m): " + ", ".join(
+                 f"{n} {a:.4f} (uncalibrated {b:.4f})" for n, a, b in zip(
+                     joint_names, s["rms_residual_nm"], s["rms_uncalibrated_nm"]))]
+    return "\n".join(lines)
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    p = argparse.ArgumentParser(prog="pma-calibrate", description=__doc__.splitlines()[0])
+    p.add_argument("bag", help="rosbag2 directory with /joint_states and /pma/pressure")
+    p.add_argument("--out", default="calibration.yaml", help="parameters file to write")
+    p.add_argument("--per-axis", action="store_true",
+                   help="fit the friction of each body axis (the run must turn all six joints)")
+    p.add_argument("--velocity-rad-s", type=float, default=0.01,
+                   help="smoothing velocity of the Coulomb friction model (rad/s)")
+    p.add_argument("--params-file", default="", help="shoulder parameters YAML")
+    args = p.parse_args(argv)
+    from pma_control.calibration import CalibrationError
+    try:
+        model = ShoulderModel.load(args.params_file or None)
+        cal = calibrate_bag(args.bag, model, args.per_axis, args.velocity_rad_s)
+        write_calibration(args.out, cal, os.path.basename(os.path.normpath(args.bag)))
+    except (CalibrationInputError, CalibrationError, OSError) as exc:
+        print(f"pma-calibrate: error: {exc}", file=sys.stderr)
+        return 2
+    print(format_calibration(cal, model.joint_names))
+    print(f"written: {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
