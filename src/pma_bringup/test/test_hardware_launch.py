@@ -8,9 +8,12 @@ The bridge's own parameters (overrides file, as a rig's calibration would be) re
 simulator's IMU topics; the simulator, a separate process, takes the bridge's applied setpoints.
 The arm starts on its stops (the bridge vents until the controller runs), the controller
 approaches the planner's joint sine, tracks it, and the run is recorded as a bag. Every run
-asserts the graph, the bag, the bridge's states against the simulator's truth and the valves'
-bounds. The tracking (against the reference shifted by the controller's approach) and whether the
-machine starved the real-time loop are printed, not asserted: see the note at the end.
+asserts the graph, the bag, the bridge's states against the simulator's truth, the valves'
+bounds, and the tracking: a few recoveries at most (the arm falls at start-up; a late control
+period on this 2-core machine can cost one more) and the second half of the sine, against the
+reference shifted by the controller's re-timing, within 2.5 deg (the rig's uncalibrated
+friction on the light x joints is most of it). Whether the machine starved the real-time loop
+is printed.
 """
 
 import os
@@ -40,13 +43,13 @@ def _stamp(msg) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
-def _best_alignment(t, q, ref_t, ref_q, offsets):
-    """(offset, max error) of the reference shifted by the offset that fits q best (the
-    controller re-times the reference after its approach from the stops)."""
+def _best_alignment(t, q, ref_t, ref_q, offsets, from_s=0.0):
+    """(offset, max error) of the reference from from_s on, shifted by the offset that fits q
+    best (the controller re-times the reference after an approach or a recovery)."""
     best = None
     for off in offsets:
         tt = t - off
-        m = (tt >= 0) & (tt <= ref_t[-1])
+        m = (tt >= from_s) & (tt <= ref_t[-1])
         if m.sum() < 100:
             continue
         r = np.array([np.interp(tt[m], ref_t, ref_q[:, j]) for j in range(6)]).T
@@ -119,6 +122,9 @@ def test_hardware_launch_drives_the_simulated_rig(tmp_path):
     q = np.array([m.position for m in js])
     t0 = min(_stamp(m) for m in topics["/pma/pressure_command"])
     off, err = _best_alignment(t, q, ref_t, ref_q, t0 + np.arange(0.0, 8.0, 0.01))
+    # the second half of the sine (after the lead-in and two seconds of it)
+    _, err_tail = _best_alignment(t, q, ref_t, ref_q, t0 + np.arange(0.0, 8.0, 0.01),
+                                  from_s=ref_t[-1] - 2.0)
     # A real-time loop on a starved machine is not the loop under test: the simulator runs its
     # physics in one go after a stall (gaps in its states), the controller misses periods.
     window = lambda stamps: stamps[(stamps >= off) & (stamps <= off + ref_t[-1])]  # noqa: E731
@@ -130,14 +136,14 @@ def test_hardware_launch_drives_the_simulated_rig(tmp_path):
     vents = logs()["bridge.log"].count("-> SAFE")
     starved = plant_gap > 0.02 or period_p99 > 0.008 or period_max > 0.05
     print(f"hardware.launch.yaml through the simulated rig: reference shifted {off - t0:.2f} s "
-          f"after the first command, max error {np.degrees(err):.2f} deg, recoveries "
-          f"{recoveries}; largest plant stall {plant_gap * 1e3:.0f} ms, control period p99 "
+          f"after the first command, max error {np.degrees(err):.2f} deg (second half of the "
+          f"sine {np.degrees(err_tail):.2f} deg), recoveries {recoveries}; largest plant stall {plant_gap * 1e3:.0f} ms, control period p99 "
           f"{period_p99 * 1e3:.1f} ms (max {period_max * 1e3:.0f}), bridge safe-state entries "
           f"{vents}" + (" (the machine starved the loop)" if starved else ""))
-    # Not asserted (issue 7's note): on this 2-core machine the full graph tracks within 1.4-1.7
-    # deg in about two runs of three and, in the third, recovers over and over (300+ times) even
-    # when no plant stall or late period shows; the closed loop through the bridge alone
-    # (pma_hw_bridge test_closed_loop.py) is asserted every run.
+    # With the bridge's old slew limit (0.8 MPa in 160 ms) two runs of three ended in a limit
+    # cycle between the stops (28-300 recoveries, 10-16 deg): recoveries stay few now.
+    assert 0 <= recoveries <= 10, (recoveries, logs())
+    assert np.degrees(err_tail) < 2.5, (np.degrees(err_tail), logs())
     # ... and they are the simulator's truth at the times they were measured.
     by_stamp = {round(_stamp(m) * 1e9): np.array(m.position)
                 for m in topics["/sim/ground_truth/joint_states"]}

@@ -22,7 +22,12 @@ bridge:
     humerus_mounting_euler_xyz: [0.0, 0.0, 0.0]
     command_timeout_s: 0.1
     imu_timeout_s: 0.1
-    slew_rate_pa_s: 5.0e+6
+    # 0.8 MPa in 8 ms (at most 0.5 MPa per 5 ms write): far faster than the valves' own step (a
+    # 30 ms lag), so the limit bounds a jump without adding a lag the controller does not know.
+    # 5e6 (0.8 MPa in 160 ms) rate-limited the controller's lead-compensated commands whenever
+    # the arm moved fast (the vented arm falling at start-up) into a limit cycle between the
+    # stops (pma_bringup test_hardware_launch.py: 28-300 recoveries in 2 runs of 3; 0-5 now).
+    slew_rate_pa_s: 1.0e+8
     safe_state: vent                 # vent | hold_pretension
     pretension_pa: [100000.0]
     auto_resume: true
