@@ -14,7 +14,7 @@ f starts, time-shifted, at t = T_L. With the step option T_L = 0 and x(t) = f(t)
 """
 
 from dataclasses import dataclass
-from typing import Callable, Tuple
+from typing import Callable, ClassVar, Tuple
 
 import numpy as np
 
@@ -90,14 +90,17 @@ SINE_JOINTS = (1, 2, 4, 5)
 
 
 @dataclass(frozen=True)
-class JointSineReference:
-    """gamma = beta = A sin(2 pi f tau), alpha = 0, on both hinges (the paper: A = 10 deg,
-    2 pi f = pi/2 rad/s)."""
+class _SinesOnJoints:
+    """Each joint j of SINE_JOINTS: q_j = (A / k) sum_i sin(2 pi m_ji f tau) over its k
+    HARMONICS m_ji (multiples of f), from the home pose, entered through the lead-in; the x
+    joints (alpha) stay at 0."""
 
     amplitude_rad: float
     frequency_hz: float
     lead_in_s: float
     duration_s: float
+
+    HARMONICS: ClassVar[Tuple[Tuple[float, ...], ...]] = ()
 
     @property
     def start_s(self) -> float:
@@ -112,18 +115,28 @@ class JointSineReference:
         return 1.0 / self.frequency_hz
 
     def steady(self, tau: np.ndarray) -> Triple:
-        tau = np.asarray(tau, dtype=float)
-        w, a = 2.0 * np.pi * self.frequency_hz, self.amplitude_rad
-        q, qd, qdd = (np.zeros((tau.size, 6)) for _ in range(3))
+        tau = np.asarray(tau, dtype=float)[:, None]
+        w = 2.0 * np.pi * self.frequency_hz * np.asarray(self.HARMONICS, dtype=float).T  # (k, 4)
+        a = self.amplitude_rad / w.shape[0]
+        q, qd, qdd = (np.zeros((tau.shape[0], 6)) for _ in range(3))
         cols = list(SINE_JOINTS)
-        q[:, cols] = (a * np.sin(w * tau))[:, None]
-        qd[:, cols] = (a * w * np.cos(w * tau))[:, None]
-        qdd[:, cols] = (-a * w * w * np.sin(w * tau))[:, None]
+        for wi in w:
+            q[:, cols] += a * np.sin(wi * tau)
+            qd[:, cols] += a * wi * np.cos(wi * tau)
+            qdd[:, cols] -= a * wi * wi * np.sin(wi * tau)
         return q, qd, qdd
 
     def sample(self, t: np.ndarray) -> Triple:
         """q, q', q'' (N, 6) at times t (N,), from the home pose q = 0."""
         return blend_lead_in(t, self.steady, np.zeros(6), self.lead_in_s)
+
+
+@dataclass(frozen=True)
+class JointSineReference(_SinesOnJoints):
+    """gamma = beta = A sin(2 pi f tau), alpha = 0, on both hinges (the paper: A = 10 deg,
+    2 pi f = pi/2 rad/s)."""
+
+    HARMONICS: ClassVar[Tuple[Tuple[float, ...], ...]] = ((1.0,),) * len(SINE_JOINTS)
 
 
 #: Frequencies of the excitation's two sines on each joint it drives (SINE_JOINTS: beta and gamma
@@ -135,34 +148,8 @@ EXCITATION_HARMONICS = ((1.0, 2.3), (1.2, 2.9), (1.4, 3.1), (1.6, 2.5))
 
 
 @dataclass(frozen=True)
-class ExcitationReference:
+class ExcitationReference(_SinesOnJoints):
     """Each joint j of SINE_JOINTS: q_j = A/2 (sin(2 pi m1 f tau) + sin(2 pi m2 f tau)), (m1, m2)
     of EXCITATION_HARMONICS, from the home pose (|q_j| <= A); the x joints stay at 0."""
 
-    amplitude_rad: float
-    frequency_hz: float
-    lead_in_s: float
-    duration_s: float
-
-    @property
-    def start_s(self) -> float:
-        return self.lead_in_s
-
-    @property
-    def end_s(self) -> float:
-        return self.lead_in_s + self.duration_s
-
-    def steady(self, tau: np.ndarray) -> Triple:
-        tau = np.asarray(tau, dtype=float)[:, None]
-        w = 2.0 * np.pi * self.frequency_hz * np.asarray(EXCITATION_HARMONICS).T    # (2, 4)
-        half = 0.5 * self.amplitude_rad
-        q, qd, qdd = (np.zeros((tau.shape[0], 6)) for _ in range(3))
-        cols = list(SINE_JOINTS)
-        q[:, cols] = half * (np.sin(w[0] * tau) + np.sin(w[1] * tau))
-        qd[:, cols] = half * (w[0] * np.cos(w[0] * tau) + w[1] * np.cos(w[1] * tau))
-        qdd[:, cols] = -half * (w[0] ** 2 * np.sin(w[0] * tau) + w[1] ** 2 * np.sin(w[1] * tau))
-        return q, qd, qdd
-
-    def sample(self, t: np.ndarray) -> Triple:
-        """q, q', q'' (N, 6) at times t (N,), from the home pose q = 0."""
-        return blend_lead_in(t, self.steady, np.zeros(6), self.lead_in_s)
+    HARMONICS: ClassVar[Tuple[Tuple[float, ...], ...]] = EXCITATION_HARMONICS
