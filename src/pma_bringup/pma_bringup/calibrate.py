@@ -1,6 +1,6 @@
 """pma-calibrate: the controller's rig calibration from a recorded run (a rosbag2 bag).
 
-    pma-calibrate BAG [--out calibration.yaml] [--per-axis] [--velocity-rad-s 0.01]
+    pma-calibrate BAG [--out calibration.yaml] [--per-axis] [--velocity-rad-s V]
 
 Reads the measured joint states (`/joint_states`) and muscle pressures (`/pma/pressure`) of the
 bag, as the rig's gyroscopes and valves report them, resamples them onto one time grid, fits
@@ -150,7 +150,7 @@ def load_calibration_params(path: str, n_muscles: Optional[int] = None) -> Dict[
 
 
 def calibrate_bag(bag_dir: str, model: ShoulderModel, per_axis: bool = False,
-                  velocity_rad_s: float = 0.01):
+                  velocity_rad_s: Optional[float] = None):
     from pma_control.calibration import fit_calibration
     q, qd, p, dt = read_calibration_series(bag_dir, list(model.joint_names),
                                            list(model.muscle_names))
@@ -162,6 +162,7 @@ def format_calibration(cal, joint_names) -> str:
     s = cal.summary()
     lines = [f"muscle force scale per hinge: scapula {s['force_scale_per_hinge'][0]:.3f}, "
              f"humerus {s['force_scale_per_hinge'][1]:.3f}",
+             f"Coulomb smoothing velocity: {s['friction.velocity_rad_s']:.4g} rad/s",
              "friction per body axis: " + ", ".join(
                  f"{n} c {c:.4f} N m b {b:.4f} N m s/rad" for n, c, b in zip(
                      joint_names, s["friction.coulomb_nm"], s["friction.viscous_nm_s_rad"])),
@@ -177,8 +178,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument("--out", default="calibration.yaml", help="parameters file to write")
     p.add_argument("--per-axis", action="store_true",
                    help="fit the friction of each body axis (the run must turn all six joints)")
-    p.add_argument("--velocity-rad-s", type=float, default=0.01,
-                   help="smoothing velocity of the Coulomb friction model (rad/s)")
+    p.add_argument("--velocity-rad-s", type=float, default=None,
+                   help="smoothing velocity of the Coulomb friction model (rad/s); default: "
+                        "fitted (the least residual on a log grid from 0.002 to 0.064)")
     p.add_argument("--params-file", default="", help="shoulder parameters YAML")
     args = p.parse_args(argv)
     from pma_control.calibration import CalibrationError

@@ -60,13 +60,14 @@ def joint_sine_errors(controller_params=None, **plant_changes):
     return np.degrees(worst)
 
 
-def calibrate_in_process():
+def calibrate_in_process(**plant_changes):
     """The experiment's calibration run in process: the excitation, the measured joint states
     and pressures, the fit."""
     model = ShoulderModel.load()
     rows = []
-    _loop(model, {}, load_plant(BENCHMARK), ExcitationReference(np.radians(6.0), 0.25, 2.0, 12.0),
-          14.0, lambda plant, core: rows.append((*plant.joint_states(), plant.pressure.copy())))
+    _loop(model, {}, replace(load_plant(BENCHMARK), **plant_changes),
+          ExcitationReference(np.radians(6.0), 0.25, 2.0, 12.0), 14.0,
+          lambda plant, core: rows.append((*plant.joint_states(), plant.pressure.copy())))
     q, qd, p = (np.array(x) for x in zip(*rows[500:]))
     return fit_calibration(model, q, qd, p, 0.002)
 
@@ -90,4 +91,14 @@ def test_calibrated_the_fuzzy_joint_sine_meets_the_paper_on_every_joint():
     assert np.all(np.abs(cal.friction.coulomb_nm - 0.05 / 1.15) < 0.015), cal.friction
     err = joint_sine_errors(cal.controller_params())
     print(f"calibrated: max |e| (deg) {np.round(err, 3)} (paper {PAPER_FUZZY_DEG})")
+    assert np.all(err <= PAPER_FUZZY_DEG), err
+
+
+def test_the_calibration_finds_a_sharper_friction_than_the_benchmarks():
+    """A rig's friction need not have the simulator's shape: with the Coulomb term's smoothing
+    velocity 0.004 rad/s instead of 0.01 the fit finds about it and the bar still holds."""
+    cal = calibrate_in_process(joint_coulomb_velocity_rad_s=0.004)
+    assert cal.friction.velocity_rad_s < 0.01
+    err = joint_sine_errors(cal.controller_params(), joint_coulomb_velocity_rad_s=0.004)
+    print(f"sharper friction, calibrated: max |e| (deg) {np.round(err, 3)}")
     assert np.all(err <= PAPER_FUZZY_DEG), err

@@ -14,7 +14,8 @@ the measured pressures p, the friction regressor Y of friction.py (Coulomb c and
 ball-joint body axis) and a constant offset o per joint (what is left, e.g. a centre of mass a
 few millimetres off; not used by the controller, whose integral action takes it). qdd comes
 from the measured joint rates by a Savitzky-Golay derivative. A linear least-squares fit with
-k > 0, c >= 0, b >= 0 (scipy's lsq_linear) gives the parameters.
+k > 0, c >= 0, b >= 0 (scipy's lsq_linear) gives the parameters; the Coulomb term's smoothing
+velocity is the one of a log grid whose fit leaves the least residual.
 
 Units of the model: a rig whose links are heavier than the model's by s needs s times the
 torque; the fit then finds k / s and c / s, b / s, which is what the controller must use to
@@ -26,7 +27,7 @@ No rclpy import.
 """
 
 from dataclasses import dataclass
-from typing import Dict, List
+from typing import Dict, List, Optional
 
 import numpy as np
 
@@ -77,15 +78,24 @@ def savgol_derivative(x: np.ndarray, dt: float, window_s: float) -> np.ndarray:
     return savgol_filter(x, n, 2, deriv=1, delta=dt, axis=0)
 
 
-def fit_calibration(model, q, qd, pressures, dt: float, velocity_rad_s: float = 0.01,
+#: the smoothing velocities of the Coulomb term tried when none is given (rad/s, log-spaced)
+VELOCITY_GRID_RAD_S = tuple(float(v) for v in 0.002 * np.sqrt(2.0) ** np.arange(11))
+#: a joint whose 90th percentile of |qd| stays below this did not move enough to fit (rad/s)
+MOVING_RAD_S = 0.05
+
+
+def fit_calibration(model, q, qd, pressures, dt: float, velocity_rad_s: Optional[float] = None,
                     per_axis: bool = False, window_s: float = 0.05,
                     trim_s: float = 0.1) -> Calibration:
     """Fit the calibration to samples q, qd (N, 6) and measured pressures (N, n_muscles) (Pa)
     taken every dt seconds (joint order of the model; muscle order of its parameters).
 
-    per_axis False: one Coulomb and one viscous moment per ball joint, the same about its three
-    body axes (one bearing; the excitation then need not twist the x joints, which an
-    uncalibrated controller moves poorly); True: one per body axis (a run that moves all six)."""
+    velocity_rad_s: the Coulomb term's smoothing velocity v0; None: the one of
+    VELOCITY_GRID_RAD_S whose fit leaves the least squared residual (a rig's friction need not
+    have the simulator's shape: the fit finds it). per_axis False: one Coulomb and one viscous
+    moment per ball joint, the same about its three body axes (one bearing; the excitation then
+    need not twist the x joints, which an uncalibrated controller moves poorly); True: one per
+    body axis (a run that moves all six)."""
     q, qd, p = (np.asarray(a, dtype=float) for a in (q, qd, pressures))
     n_m = model.n_muscles
     if q.ndim != 2 or q.shape[1] != 6 or qd.shape != q.shape or p.shape != (q.shape[0], n_m):
@@ -93,6 +103,8 @@ def fit_calibration(model, q, qd, pressures, dt: float, velocity_rad_s: float = 
                                f"{q.shape}, {qd.shape}, {p.shape}")
     if not (np.isfinite(dt) and dt > 0):
         raise CalibrationError(f"sample period must be > 0, got {dt}")
+    if velocity_rad_s is not None and not (np.isfinite(velocity_rad_s) and velocity_rad_s > 0):
+        raise CalibrationError(f"velocity_rad_s must be > 0, got {velocity_rad_s}")
     if q.shape[0] < MIN_SAMPLES:
         raise CalibrationError(f"{q.shape[0]} samples: need at least {MIN_SAMPLES}")
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(p))):
@@ -101,13 +113,13 @@ def fit_calibration(model, q, qd, pressures, dt: float, velocity_rad_s: float = 
     trim = max(int(round(trim_s / dt)), 0)          # the filter's edges
     keep = slice(trim, q.shape[0] - trim)
     q, qd, qdd, p = q[keep], qd[keep], qdd[keep], p[keep]
-    moving = np.percentile(np.abs(qd), 90, axis=0) >= 5 * velocity_rad_s
+    moving = np.percentile(np.abs(qd), 90, axis=0) >= MOVING_RAD_S
     # each ball joint must turn (all its axes if they are fitted one by one)
     need_moving = np.ones(6, bool) if per_axis else np.array([0, 1, 1, 0, 1, 1], bool)
     if np.any(need_moving & ~moving):
         idle = [n for n, i, m in zip(model.joint_names, need_moving, moving) if i and not m]
         raise CalibrationError(f"joints {idle} hardly moved (90th percentile of |qd| < "
-                               f"{5 * velocity_rad_s:g} rad/s): record the excitation reference")
+                               f"{MOVING_RAD_S:g} rad/s): record the excitation reference")
 
     import pinocchio
     pm, pd = model.pinocchio
@@ -117,12 +129,26 @@ def fit_calibration(model, q, qd, pressures, dt: float, velocity_rad_s: float = 
     for i in range(q.shape[0]):
         state = muscles.evaluate(q[i])
         muscle_torque[i] = state.torque_map @ (p[i] * state.shape)
-    y = friction_regressor(q, qd, velocity_rad_s)                     # (N, 6, 12)
+    velocities = VELOCITY_GRID_RAD_S if velocity_rad_s is None else (float(velocity_rad_s),)
+    fits = [_fit(need, muscle_torque, friction_regressor(q, qd, v0), per_axis) + (v0,)
+            for v0 in velocities]
+    force_scale, coulomb, viscous, offsets, residual, v0 = min(
+        fits, key=lambda f: float(np.sum(f[4] ** 2)))
+    hinge = np.zeros(n_m, dtype=int)
+    hinge[model.hinge_slices[1]] = 1
+    return Calibration(
+        force_scale=force_scale, friction=JointFriction(coulomb, viscous, v0),
+        offsets_nm=offsets, rms_residual_nm=np.sqrt(np.mean(residual ** 2, axis=0)),
+        rms_uncalibrated_nm=np.sqrt(np.mean((muscle_torque - need) ** 2, axis=0)),
+        samples=int(q.shape[0]), muscle_hinge=hinge)
 
+
+def _fit(need, muscle_torque, y, per_axis: bool):
+    """Bounded least squares per hinge: (force scale (2,), c (6,), b (6,), o (6,), residual)."""
     from scipy.optimize import lsq_linear
     force_scale, coulomb, viscous = np.ones(2), np.zeros(6), np.zeros(6)
     offsets, residual = np.zeros(6), np.zeros_like(need)
-    n = q.shape[0]
+    n = need.shape[0]
     for h, rows in enumerate((slice(0, 3), slice(3, 6))):
         axes = np.arange(rows.start, rows.stop)
         yc, yb = y[:, rows][:, :, axes], y[:, rows][:, :, 6 + axes]       # (N, 3, 3) each
@@ -139,10 +165,4 @@ def fit_calibration(model, q, qd, pressures, dt: float, velocity_rad_s: float = 
         coulomb[axes], viscous[axes] = x[1:1 + m], x[1 + m:1 + 2 * m]
         offsets[axes] = x[1 + 2 * m:]
         residual[:, rows] = (a @ x - rhs).reshape(-1, 3)
-    hinge = np.zeros(n_m, dtype=int)
-    hinge[model.hinge_slices[1]] = 1
-    return Calibration(
-        force_scale=force_scale, friction=JointFriction(coulomb, viscous, velocity_rad_s),
-        offsets_nm=offsets, rms_residual_nm=np.sqrt(np.mean(residual ** 2, axis=0)),
-        rms_uncalibrated_nm=np.sqrt(np.mean((muscle_torque - need) ** 2, axis=0)),
-        samples=int(q.shape[0]), muscle_hinge=hinge)
+    return force_scale, coulomb, viscous, offsets, residual

@@ -52,13 +52,14 @@ def synthetic_run(model, k, friction, offsets, seconds=8.0):
 def truth():
     return (np.array([0.8, 0.9]), JointFriction(np.r_[np.full(3, 0.04), np.full(3, 0.03)],
                                                 np.r_[np.full(3, 0.05), np.full(3, 0.02)],
-                                                0.01), np.r_[0.01, -0.02, 0.0, 0.005, 0.01, 0.0])
+                                                0.016), np.r_[0.01, -0.02, 0.0, 0.005, 0.01, 0.0])
 
 
 def test_the_fit_gives_back_the_parameters_of_a_synthetic_run(model, truth):
     k, friction, offsets = truth
     q, qd, p = synthetic_run(model, k, friction, offsets)
     cal = fit_calibration(model, q, qd, p, DT)
+    assert cal.friction.velocity_rad_s == pytest.approx(0.016)     # found on the grid
     np.testing.assert_allclose(cal.force_scale, k, rtol=0.01)
     np.testing.assert_allclose(cal.friction.coulomb_nm, friction.coulomb_nm, rtol=0.05)
     np.testing.assert_allclose(cal.friction.viscous_nm_s_rad, friction.viscous_nm_s_rad,
@@ -76,9 +77,10 @@ def test_a_run_without_friction_fits_none(model):
     k = np.array([1.1, 0.95])
     none = JointFriction(np.zeros(6), np.zeros(6), 0.01)
     q, qd, p = synthetic_run(model, k, none, np.zeros(6), seconds=4.0)
-    cal = fit_calibration(model, q, qd, p, DT)
+    cal = fit_calibration(model, q, qd, p, DT, velocity_rad_s=0.01)
     np.testing.assert_allclose(cal.force_scale, k, rtol=0.01)
     assert np.all(cal.friction.coulomb_nm < 0.003)
+    assert cal.friction.velocity_rad_s == 0.01
 
 
 def test_bad_runs_are_refused_with_the_reason(model):
@@ -96,3 +98,5 @@ def test_bad_runs_are_refused_with_the_reason(model):
         fit_calibration(model, q, bad, p, DT)
     with pytest.raises(CalibrationError, match="period"):
         fit_calibration(model, q, qd, p, 0.0)
+    with pytest.raises(CalibrationError, match="velocity_rad_s"):
+        fit_calibration(model, q, qd, p, DT, velocity_rad_s=-1.0)
