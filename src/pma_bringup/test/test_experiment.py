@@ -125,6 +125,24 @@ def _still_arm_bag(path):
     return str(path)
 
 
+def test_uncalibrated_and_from_a_file(short_experiment, tmp_path):
+    """--calibration none runs the laws without one; --calibration FILE gives every run the
+    file's parameters (here the short experiment's own calibration)."""
+    out, _, env = short_experiment
+    for mode, calibrated in (("none", False), (str(out / "calibration.yaml"), True)):
+        res = _run(["--scenario", "joint_sine", "--controller", "ctc", "--duration-s", "0.2",
+                    "--calibration", mode, "--out", str(tmp_path / "o"), "--quiet"], env)
+        assert res.returncode == 0, res.stderr[-3000:]
+        results = json.loads((tmp_path / "o" / "results.json").read_text())
+        assert results["runs"][0]["calibrated"] is calibrated
+        assert (results["calibration"] is None) is (not calibrated)
+        assert not (tmp_path / "o" / "calibration").exists()        # no calibration run
+        import yaml
+        ctl = yaml.safe_load((tmp_path / "o" / "joint_sine_ctc_params.yaml").read_text())[
+            "controller"]["ros__parameters"]
+        assert ("muscle_force_scale" in ctl) is calibrated
+
+
 def test_a_calibration_file_is_checked_before_anything_runs(tmp_path):
     _, env = installed_graph("sim.launch.yaml")
     cases = {"unknown.yaml": ("controller:\n  ros__parameters:\n    kp: [1, 1, 1, 1, 1, 1]\n",
