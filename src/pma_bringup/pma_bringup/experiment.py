@@ -321,9 +321,17 @@ def analysis_notes(model: ShoulderModel, plant, runs: List[dict],
         a = by[("joint_sine", "ctc")]["joint_rms_error_deg"]
         b = by[("joint_sine", "fuzzy")]["joint_rms_error_deg"]
         better = [n for n in a if b[n] < a[n]]
+        am = by[("joint_sine", "ctc")]["joint_max_abs_error_deg"]
+        bm = by[("joint_sine", "fuzzy")]["joint_max_abs_error_deg"]
+        worse = [n for n in am if bm[n] > am[n]]
+        gap = max([bm[n] - am[n] for n in worse], default=0.0)
         notes.append(
-            "Fuzzy against computed torque on the joint sines (RMS): fuzzy is lower on "
-            f"{len(better)} of 6 joints ({', '.join(better) or 'none'}). The fuzzy tuning moves "
+            "Fuzzy against computed torque on the joint sines: fuzzy's RMS error is lower on "
+            f"{len(better)} of 6 joints ({', '.join(better) or 'none'}); its max error is "
+            + (f"higher on {len(worse)} ({', '.join(worse)}), by at most {gap:.3f} deg, so on "
+               "those figures fuzzy does not beat computed torque here. " if worse else
+               "lower or equal on every joint. ")
+            + "The fuzzy tuning moves "
             "Kp and Kd by at most 30 % (more would break the phase margin the valve lag leaves), "
             "so on this plant it refines computed torque rather than beating it by the paper's "
             "margins; the paper's computed torque had no lag compensation, no integral action "

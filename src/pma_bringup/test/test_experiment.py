@@ -182,3 +182,26 @@ def test_a_re_timed_reference_is_seen_in_the_diagnostics():
     assert retimings({}) == {"approaches": 0, "recoveries": 0}
     diag = {"pma_control/controller": {"approaches": "0", "recoveries": "2", "steps": "9"}}
     assert retimings(diag) == {"approaches": 0, "recoveries": 2}
+
+
+def test_the_report_says_where_fuzzy_does_not_beat_computed_torque():
+    from pma_bringup.experiment import analysis_notes
+    from pma_description import ShoulderModel
+    from pma_description.paths import package_file
+    from pma_sim.plant_file import load_plant
+    names = sorted(JOINTS)
+
+    def run(law, rms, mx):
+        return {"scenario": "joint_sine", "controller": law,
+                "joint_rms_error_deg": dict(zip(names, rms)),
+                "joint_max_abs_error_deg": dict(zip(names, mx))}
+    plant = load_plant(package_file("pma_bringup", "config", "plant_benchmark.yaml"))
+    model = ShoulderModel.load()
+    ctc = run("ctc", [0.1] * 6, [0.2] * 6)
+    fuzzy = run("fuzzy", [0.09] * 5 + [0.11], [0.19] * 4 + [0.25, 0.21])
+    note = analysis_notes(model, plant, [ctc, fuzzy])[-1]
+    assert "lower on 5 of 6" in note and "higher on 2" in note and "0.050 deg" in note
+    assert "does not beat computed torque" in note
+    note = analysis_notes(model, plant, [ctc, run("fuzzy", [0.05] * 6, [0.1] * 6)])[-1]
+    assert "lower or equal on every joint" in note and "does not beat" not in note
+    assert "Uncalibrated runs" in analysis_notes(model, plant, [ctc, fuzzy])[-2]
