@@ -303,9 +303,12 @@ def test_recorder_killed_the_loop_does_not_notice(tmp_path):
     valves = lambda: listener.diag("bridge: valves")  # noqa: E731
     runner.start()
     try:
+        # ... and the listener hears the commands (its subscription matched), so the gaps it
+        # prints are the commands', not its discovery's
         assert listener.spin_until(lambda: valves().get("state") == "RUNNING"
-                                   and os.path.exists(bag / "metadata.yaml"), 60), \
-            (valves(), logs_of(tmp_path))
+                                   and os.path.exists(bag / "metadata.yaml")
+                                   and len(listener.arrivals["pma/pressure_command"]) > 10,
+                                   60), (valves(), logs_of(tmp_path))
         transitions = int(valves()["transitions"])
         t_kill = time.monotonic()
         runner.kill("recorder")
@@ -313,8 +316,9 @@ def test_recorder_killed_the_loop_does_not_notice(tmp_path):
         assert [f.name for f in runner.failures] == ["recorder"]
         arrivals = np.array(listener.arrivals["pma/pressure_command"]) - t_kill
         gaps = np.diff(arrivals[arrivals > -0.5])
-        print(f"recorder SIGKILLed: the longest gap between commands in the 2 s after it "
-              f"{gaps.max() * 1e3:.0f} ms here (the bridge's watchdog: {timeout * 1e3:.0f} ms)")
+        print(f"recorder SIGKILLed: {gaps.size + 1} commands heard around it, the longest gap "
+              f"{gaps.max() * 1e3 if gaps.size else float('nan'):.0f} ms (the bridge's "
+              f"watchdog: {timeout * 1e3:.0f} ms)")
         # the judge is the bridge's own watchdog: no transition at all
         assert valves()["state"] == "RUNNING" and int(valves()["transitions"]) == transitions
     finally:
