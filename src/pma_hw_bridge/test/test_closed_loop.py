@@ -148,8 +148,12 @@ def test_controller_drives_the_bridge(tmp_path):
         seen = [(t, q) for t, q in _decoded(raw["seen"], "position") if t in truth]
         assert len(seen) > 50, (len(seen), len(raw["seen"]), len(truth))
         diffs = np.array([np.abs(q - truth[t]).max() for t, q in seen])
-        # the same samples (a pair of sensor samples 2 ms apart, where one was superseded)
-        assert np.median(diffs) < 1e-9 and diffs.max() < np.radians(0.5), np.degrees(diffs.max())
+        # The same samples, but where one hinge's sample was superseded the pair is one IMU
+        # period (2 ms) apart: at most the arm's top speed times two periods off.
+        speed = max(np.abs(v).max() for _, v in _decoded(raw["truth"], "velocity"))
+        bound = speed * 0.004 + np.radians(0.05)
+        assert np.median(diffs) < 1e-9 and diffs.max() < bound, (np.degrees(diffs.max()),
+                                                                 np.degrees(bound), speed)
         applied = [p for _, p in _decoded(raw["applied"], "effort")]
         assert all(np.all(a >= 0) and np.all(a <= params.p_max_pa) for a in applied)
         assert diag["bridge: valves"][0].startswith("RUNNING"), diag["bridge: valves"]
