@@ -70,9 +70,10 @@ def control_sub_qos(best_effort: bool) -> QoSProfile:
 def state_pub_qos(best_effort: bool) -> QoSProfile:
     """Publishers of the state topics: the same QoS with a deeper history. A reliable writer
     drops what a reader has not acknowledged beyond its depth, so a recorder that stalls for a
-    moment (closing a bag file) must not cost samples: 200 is 0.4 s at 500 Hz. Readers keep a
-    short queue (control_sub_qos on the control path) so that none works through a backlog."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+    moment (closing a bag file on a loaded machine) must not cost samples: 1000 is 2 s at 500 Hz
+    (200, 0.4 s, lost 4 samples once under `make test`'s load). Readers keep a short queue
+    (control_sub_qos on the control path) so that none works through a backlog."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=(ReliabilityPolicy.BEST_EFFORT if best_effort
                                    else ReliabilityPolicy.RELIABLE),
                       durability=DurabilityPolicy.VOLATILE)
