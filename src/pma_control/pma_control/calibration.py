@@ -5,7 +5,7 @@ published force law and its ball joints rub. Both stay in the loop as a torque t
 answer, and the valves' lag caps how stiffly it can (laws.py): on the benchmark plant the light
 x joints then miss the paper's figures by up to eight times (pma_bringup test_paper_bar.py). A
 calibration measures what the model leaves out, from a recorded run of the `excitation`
-reference (every joint at once, pma_planner):
+reference (the beta and gamma joints of both hinges at once, pma_planner):
 
     M(q) qdd + h(q, qd) = k_h A(q) F(p, q) - Y(q, qd) [c; b] + o      per hinge h, every sample
 
