@@ -385,7 +385,7 @@ def calibration_params(args, out: str, plant: str, model: ShoulderModel):
     except ValueError as exc:
         raise ExperimentError(f"calibration run: {exc}") from None
     _, csv, sim_time = plan_run(cfg, model, out, "calibration")
-    params = write_run_params(os.path.join(out, "calibration_params.yaml"), cfg,
+    params = write_run_params(os.path.join(out, "calibration_run_params.yaml"), cfg,
                               CALIBRATION_LAW, plant, sim_time, csv)
     print(f"running calibration ({sim_time:.1f} s simulated, lockstep)", flush=True)
     bag = run_graph(out, "calibration", params, sim_time, args.timeout_s, args.quiet,
