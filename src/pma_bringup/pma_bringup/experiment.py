@@ -220,7 +220,7 @@ def run_graph(out_dir: str, name: str, params_file: str, sim_time_s: float, time
 def retimings(diagnostics: dict) -> dict:
     """How often the controller re-timed its reference, from its last diagnostics values."""
     ctrl = diagnostics.get("pma_control/controller", {})
-    return {k: int(ctrl.get(k, 0)) for k in ("approaches", "recoveries")}
+    return {k: int(ctrl.get(k, 0)) for k in ("approaches", "recoveries", "start_waits")}
 
 
 def evaluate(bag: str, model: ShoulderModel, lead_in_s: float) -> (dict, dict):

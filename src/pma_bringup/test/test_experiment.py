@@ -179,9 +179,10 @@ def test_bad_arguments_fail_before_anything_runs(tmp_path):
 
 def test_a_re_timed_reference_is_seen_in_the_diagnostics():
     from pma_bringup.experiment import retimings
-    assert retimings({}) == {"approaches": 0, "recoveries": 0}
-    diag = {"pma_control/controller": {"approaches": "0", "recoveries": "2", "steps": "9"}}
-    assert retimings(diag) == {"approaches": 0, "recoveries": 2}
+    assert retimings({}) == {"approaches": 0, "recoveries": 0, "start_waits": 0}
+    diag = {"pma_control/controller": {"approaches": "0", "recoveries": "2", "steps": "9",
+                                       "start_waits": "3"}}
+    assert retimings(diag) == {"approaches": 0, "recoveries": 2, "start_waits": 3}
 
 
 def test_the_report_says_where_fuzzy_does_not_beat_computed_torque():

@@ -9,11 +9,10 @@ simulator's IMU topics; the simulator, a separate process, takes the bridge's ap
 The arm starts on its stops (the bridge vents until the controller runs), the controller
 approaches the planner's joint sine, tracks it, and the run is recorded as a bag. Every run
 asserts the graph, the bag, the bridge's states against the simulator's truth, the valves'
-bounds, and the tracking: a few recoveries at most (the arm falls at start-up; a late control
-period on this 2-core machine can cost one more) and the second half of the sine, against the
-reference shifted by the controller's re-timing, within 2.5 deg (the rig's uncalibrated
-friction on the light x joints is most of it). Whether the machine starved the real-time loop
-is printed.
+bounds, and the tracking: a few recoveries at most (a late control period on this 2-core
+machine can cost one) and the second half of the sine, against the reference shifted by the
+controller's re-timing, within 2 deg (the rig's uncalibrated friction on the light x joints is
+most of it). Whether the machine starved the real-time loop is printed.
 """
 
 import os
@@ -92,8 +91,9 @@ def test_hardware_launch_drives_the_simulated_rig(tmp_path):
 
     try:
         ctrl = lambda: listener.diag("pma_control/controller")  # noqa: E731
-        # The planner's reference reaches the controller, which approaches it from the stops
-        # (or, had it started before the arm fell, recovers: the bridge vents at its start).
+        # The planner's reference reaches the controller, which holds the pretension until the
+        # vented arm rests (the bridge vents until the controller's first command), then
+        # approaches the reference from where the arm lies.
         assert listener.spin_until(lambda: ctrl().get("status") == "track", 90), logs()
         # approach (at most 1.9 s from the stops) + lead-in (2 s) + sine (4 s) + a hold
         listener.spin_for(10.0)
@@ -141,9 +141,11 @@ def test_hardware_launch_drives_the_simulated_rig(tmp_path):
           f"{period_p99 * 1e3:.1f} ms (max {period_max * 1e3:.0f}), bridge safe-state entries "
           f"{vents}" + (" (the machine starved the loop)" if starved else ""))
     # With the bridge's old slew limit (0.8 MPa in 160 ms) two runs of three ended in a limit
-    # cycle between the stops (28-300 recoveries, 10-16 deg): recoveries stay few now.
-    assert 0 <= recoveries <= 10, (recoveries, logs())
-    assert np.degrees(err_tail) < 2.5, (np.degrees(err_tail), logs())
+    # cycle between the stops (28-300 recoveries, 10-16 deg); with the fast limit but the
+    # approach begun on the falling arm, about one in ten. The controller now waits for the arm
+    # to rest (approach.start_rate_rad_s): 0-2 recoveries, 0.40-0.84 deg in eight runs.
+    assert 0 <= recoveries <= 5, (recoveries, logs())
+    assert np.degrees(err_tail) < 2.0, (np.degrees(err_tail), logs())
     # ... and they are the simulator's truth at the times they were measured.
     by_stamp = {round(_stamp(m) * 1e9): np.array(m.position)
                 for m in topics["/sim/ground_truth/joint_states"]}

@@ -5,7 +5,9 @@ defaults, with the loop's measured delay added on the joint states. The arm is v
 moment mid-task (the bridge's watchdog after a stalled controller) and falls: the controller
 must bring it back to the reference, not enter a limit cycle between the stops. With the full
 gains during the approach (approach.gain_scale 1) and 16 ms of delay it does enter one: the
-reason for the default (0.85).
+reason for the default (0.85). A controller that starts while the vented arm is still falling
+(the bridge vents until the controller's first command) and approaches at once enters one too
+behind 16-20 ms of delay: the reason it waits for the arm to rest (approach.start_rate_rad_s).
 """
 
 import numpy as np
@@ -30,10 +32,14 @@ def _reference():
     return Trajectory.from_arrays(t, np.outer(3 * s ** 2 - 2 * s ** 3, TARGET))
 
 
-def run(delay_s, vent_s, gain_scale=None, seconds=9.0, plant_keys=None):
-    """Track, vent the valves for vent_s at 3 s, go on; (final |q - target| max, core)."""
+def run(delay_s, vent_s, gain_scale=None, seconds=9.0, plant_keys=None, falling_s=0.0,
+        overrides=None):
+    """Track, vent the valves for vent_s at 3 s, go on; (final |q - target| max, core).
+    falling_s: the valves vented and the controller not yet running for the first falling_s
+    (a graph whose controller starts after the bridge)."""
     model = ShoulderModel.load()
     over = {} if gain_scale is None else {"approach.gain_scale": gain_scale}
+    over.update(overrides or {})
     core = ControllerCore(model, default_config(**over))
     p0 = model.muscle_pressure(np.full(model.n_muscles, model.params.pretension_n), np.zeros(6))
     plant = Plant(model.params, parse_plant(RIG if plant_keys is None else plant_keys), 1000.0,
@@ -44,6 +50,9 @@ def run(delay_s, vent_s, gain_scale=None, seconds=9.0, plant_keys=None):
     for k in range(int(seconds / PERIOD)):
         states.append(plant.joint_states())
         q, qd = states[max(0, len(states) - 1 - lag)]
+        if plant.time < falling_s:
+            plant.step(np.zeros(model.n_muscles), 2)
+            continue
         cmd = core.step(plant.time, q, qd)
         vented = 3.0 <= plant.time < 3.0 + vent_s
         plant.step(np.zeros(model.n_muscles) if vented else cmd.pressures, 2)
@@ -76,3 +85,18 @@ def test_delay_margin_of_the_defaults():
                                                                      dict(core.stats))
     err, core = run(0.0, vent_s=0.0, seconds=5.0, plant_keys=frictionless)
     assert err < np.radians(1.0), np.degrees(err)
+
+
+@pytest.mark.parametrize("delay_s", [0.016, 0.02])
+def test_a_reference_begun_on_a_falling_arm_waits_for_it_to_rest(delay_s):
+    """The controller starts 0.15 s after the valves were vented: the arm falls at about
+    3 rad/s. Approached at once (the wait off), the loop ends in a limit cycle between the stops
+    (hundreds of recoveries); waiting for the arm to rest it reaches the reference."""
+    at_once, core = run(delay_s, vent_s=0.0, seconds=8.0, falling_s=0.15,
+                        overrides={"approach.start_rate_rad_s": 10.0})
+    assert at_once > np.radians(5.0) and core.stats["recoveries"] > 100, (
+        np.degrees(at_once), dict(core.stats))
+    err, core = run(delay_s, vent_s=0.0, seconds=8.0, falling_s=0.15)
+    assert core.stats["start_waits"] > 0
+    assert err < np.radians(1.0) and core.stats["recoveries"] <= 2, (np.degrees(err),
+                                                                     dict(core.stats))

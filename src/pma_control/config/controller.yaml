@@ -44,6 +44,12 @@ controller:
       # the stops (pma_bringup test_recovery.py); much softer (x 0.5) the frictionless arm of
       # pma_control's weaker-muscle closed loop falls (measured).
       gain_scale: 0.85
+      # A reference begins once the arm rests (every joint rate below start_rate_rad_s), at the
+      # latest after start_wait_s; the pretension holds until then. Begun on the arm falling
+      # while the valves were vented, with 16-20 ms of loop delay, the approach ended in a limit
+      # cycle between the stops (pma_bringup test_recovery.py, test_hardware_launch.py).
+      start_rate_rad_s: 0.2
+      start_wait_s: 2.0
     # Rig calibration (beyond the paper): what the published models leave out, identified on the
     # rig from a recorded run by `pma-calibrate` (pma_bringup), which writes these keys into a
     # parameters file to pass after this one. Zeros and ones: uncalibrated, the paper's laws.

@@ -32,7 +32,10 @@ def _core(model, law: str, solver: str, calibrated: bool = False):
     rig calibration if calibrated."""
     from .config_file import default_config
     from .controller_core import ControllerCore
+    # The timed states move along the reference from its first step (0.27 rad/s): the start
+    # wait for an arm at rest is off, every timed step tracks.
     return ControllerCore(model, default_config(law=law, allocation_solver=solver,
+                                                **{"approach.start_rate_rad_s": 10.0},
                                                 **(CALIBRATION if calibrated else {})))
 
 

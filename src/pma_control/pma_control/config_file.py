@@ -42,6 +42,8 @@ def config_from_params(p: dict) -> ControllerConfig:
         approach_threshold_rad=float(p["approach.threshold_rad"]),
         recover_error_rad=float(p["approach.recover_error_rad"]),
         approach_gain_scale=float(p["approach.gain_scale"]),
+        start_rate_rad_s=float(p["approach.start_rate_rad_s"]),
+        start_wait_s=float(p["approach.start_wait_s"]),
         friction=JointFriction(np.array(p["friction.coulomb_nm"], float),
                                np.array(p["friction.viscous_nm_s_rad"], float),
                                float(p["friction.velocity_rad_s"])),

@@ -65,6 +65,12 @@ class ControllerConfig:
     # 16 ms of loop delay drives the valves bang-bang into a limit cycle between the stops;
     # much softer (0.5) loses the gravity mode of a frictionless arm (both measured).
     approach_gain_scale: float = 0.85
+    # A reference begins once the arm is at rest (every joint rate below start_rate_rad_s), or
+    # after start_wait_s at the latest; until then the pretension holds. Begun on a falling arm
+    # (the valves vented until the controller runs) behind 16-20 ms of loop delay, the approach
+    # ends in a limit cycle between the stops (pma_bringup test_recovery.py).
+    start_rate_rad_s: float = 0.2
+    start_wait_s: float = 2.0
     # Rig calibration (beyond the paper; calibration.py identifies it from a recorded run):
     # the joint friction, compensated at the reference velocity qd_d + friction_reference_gain
     # * e (Slotine and Li's q_r: a joint whose reference stands still but that is off it gets
@@ -95,6 +101,11 @@ class ControllerConfig:
         if not (math.isfinite(self.approach_gain_scale) and 0 < self.approach_gain_scale <= 1):
             raise ValueError(f"approach_gain_scale must be in (0, 1], got "
                              f"{self.approach_gain_scale}")
+        if not (math.isfinite(self.start_rate_rad_s) and self.start_rate_rad_s > 0):
+            raise ValueError(f"start_rate_rad_s must be finite and > 0, got "
+                             f"{self.start_rate_rad_s}")
+        if not (math.isfinite(self.start_wait_s) and self.start_wait_s >= 0):
+            raise ValueError(f"start_wait_s must be finite and >= 0, got {self.start_wait_s}")
         if not (math.isfinite(self.recover_error_rad) and self.recover_error_rad > 0):
             raise ValueError(f"recover_error_rad must be finite and > 0, got "
                              f"{self.recover_error_rad}")
@@ -191,6 +202,7 @@ class ControllerCore:
         self.approach: Optional[Approach] = None   # decided at its first step (the arm's pose)
         self._approach_end = -math.inf
         self._begun = False
+        self._first_step: Optional[float] = None    # time of the reference's first step
         self.compensator.reset()
         self.reset_integral()
 
@@ -283,6 +295,12 @@ class ControllerCore:
             self.reset_integral()
         self._t_last = t
         if not self._begun:
+            if self._first_step is None or t < self._first_step:
+                self._first_step = t
+            if (max(map(abs, qd.tolist())) > self.config.start_rate_rad_s
+                    and t - self._first_step < self.config.start_wait_s):
+                self.stats["start_waits"] += 1          # the arm still moves: hold on
+                return self.pretension_command(t, q)
             self._begin(t, q, qd)
         q_d, qd_d, qdd_d = self._desired(t)
         e = q_d - q

@@ -87,6 +87,10 @@ PARAMS = [
               "(any joint, rad) from the arm starts with an approach", range=(0.0, 1.0)),
     ParamSpec("approach.gain_scale", "Natural-frequency scale of the gains during an approach "
               "(kp times its square, kd times it)", range=(0.05, 1.0)),
+    ParamSpec("approach.start_rate_rad_s", "A reference begins once every joint rate is below "
+              "this (rad/s): the arm rests; the pretension holds until then", range=(1e-3, 10.0)),
+    ParamSpec("approach.start_wait_s", "... or after this long at the latest (s)",
+              range=(0.0, 60.0)),
     ParamSpec("approach.recover_error_rad", "A tracking error beyond this (any joint, rad) "
               "pauses the reference and approaches the point it paused at from where the arm is",
               range=(0.001, 1.0)),
@@ -337,6 +341,7 @@ class ControllerNode(Node):
                   "clock_jumps_back": core.stats["clock_jumps_back"],
                   "approaches": core.stats["approaches"],
                   "recoveries": core.stats["recoveries"],
+                  "start_waits": core.stats["start_waits"],
                   "rejected_total": sum(core.rejections.values())}
         for reason, count in sorted(core.rejections.items()):
             values[f"rejected.{reason}"] = count

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from pma_control.approach import MIN_APPROACH_S, Approach, needs_approach
+from pma_control.config_file import default_config
 from pma_control.controller_core import ControllerConfig, ControllerCore
 from pma_control.laws import derive_fuzzy_factors
 from pma_control.reference import Trajectory
@@ -179,3 +180,25 @@ def test_a_recovery_starts_from_the_arms_velocity(model):
     core.step(1.0, ref.sample(1.0)[0] + np.radians([0, 0, 0, 0, 5.0, 0]), falling)
     assert core.stats["recoveries"] == 1
     np.testing.assert_allclose(core.approach.sample(0.0)[1], falling)
+
+
+def test_a_reference_begins_once_the_arm_rests(model):
+    """While any joint moves faster than start_rate_rad_s the pretension holds (counted); the
+    reference begins, re-timed, at the first step the arm rests, or after start_wait_s."""
+    core = ControllerCore(model, default_config(**{"approach.start_rate_rad_s": 0.2,
+                                                   "approach.start_wait_s": 1.0}))
+    traj = Trajectory.from_arrays(np.array([0.0, 1.0]), np.zeros((2, 6)))
+    core.set_reference(traj)
+    falling = np.r_[-3.0, 0.5, 0.0, 0.0, 0.0, 0.0]
+    for k in range(10):
+        cmd = core.step(0.002 * k, np.full(6, -0.05), falling)
+        assert cmd.status == "pretension"
+    assert core.stats["start_waits"] == 10 and core.reference_time(0.02) is None
+    cmd = core.step(0.02, np.full(6, -0.05), np.full(6, 0.01))       # at rest now
+    assert cmd.status == "track" and core.stats["approaches"] == 1   # from where it lies
+    # an arm that never comes to rest: the reference begins after start_wait_s
+    core.set_reference(traj)
+    t = 0.0
+    while core.step(t, np.zeros(6), falling).status == "pretension":
+        t += 0.002
+    assert t == pytest.approx(1.0, abs=0.003)
