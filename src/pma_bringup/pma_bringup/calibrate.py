@@ -134,16 +134,19 @@ def load_calibration_params(path: str, n_muscles: Optional[int] = None) -> Dict[
         raise CalibrationInputError(f"calibration file {path}: unknown keys {sorted(unknown)} "
                                     f"(allowed: {sorted(allowed)})")
     from pma_control.config_file import config_from_params, default_params
+    from pma_control.controller_node import PARAMS
+    from pma_description.ros_common import check_param
+    specs = {s.name: s for s in PARAMS}            # the node's own ranges, one source
     params = default_params()
     params.update(flat)
     try:
+        for name, value in flat.items():
+            check_param(specs[name], value)
         config_from_params(params)
         scale = params["muscle_force_scale"]
         if n_muscles is not None and len(scale) != n_muscles:
             raise ValueError(f"muscle_force_scale has {len(scale)} values, the shoulder "
                              f"{n_muscles} muscles")
-        if not all(0.05 <= float(v) <= 5.0 for v in scale):
-            raise ValueError(f"muscle_force_scale {scale}: out of range [0.05, 5]")
     except (ValueError, TypeError) as exc:
         raise CalibrationInputError(f"calibration file {path}: {exc}") from None
     return flat

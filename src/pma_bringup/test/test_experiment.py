@@ -151,7 +151,10 @@ def test_a_calibration_file_is_checked_before_anything_runs(tmp_path):
                             "muscle_force_scale has 1 values"),
              "negative.yaml": ("controller:\n  ros__parameters:\n    friction:\n"
                                "      coulomb_nm: [-1, 0, 0, 0, 0, 0]\n", "coulomb_nm"),
-             "notyaml.yaml": ("[[[", "not a controller parameters file")}
+             "notyaml.yaml": ("[[[", "not a controller parameters file"),
+             # within what the core accepts (>= 0), beyond the node's declared range
+             "huge.yaml": ("controller:\n  ros__parameters:\n    friction:\n"
+                           "      coulomb_nm: [50, 0, 0, 0, 0, 0]\n", "out of range")}
     for name, (text, message) in cases.items():
         (tmp_path / name).write_text(text)
         res = _run(["--calibration", str(tmp_path / name), "--out", str(tmp_path / "o")], env)

@@ -89,8 +89,8 @@ PARAMS = [
               "(kp times its square, kd times it)", range=(0.05, 1.0)),
     ParamSpec("approach.start_rate_rad_s", "A reference begins once every joint rate is below "
               "this (rad/s): the arm rests; the pretension holds until then", range=(1e-3, 10.0)),
-    ParamSpec("approach.start_wait_s", "... or after this long at the latest (s)",
-              range=(0.0, 60.0)),
+    ParamSpec("approach.start_wait_s", "A reference begins after this long (s) at the latest, "
+              "whether or not the arm rests", range=(0.0, 60.0)),
     ParamSpec("approach.recover_error_rad", "A tracking error beyond this (any joint, rad) "
               "pauses the reference and approaches the point it paused at from where the arm is",
               range=(0.001, 1.0)),
