@@ -41,6 +41,7 @@
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-ruff-pip</test_depend>
+  <test_depend>pma_lint</test_depend>
   <test_depend>python3-hypothesis</test_depend>
 
   <export>

@@ -27,6 +27,7 @@
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-ruff-pip</test_depend>
+  <test_depend>pma_lint</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>rosgraph_msgs</test_depend>
   <!-- scikit-fuzzy: the reference the fuzzy system is tested against (bench.py, tests); no

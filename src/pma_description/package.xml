@@ -18,6 +18,7 @@
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-ruff-pip</test_depend>
+  <test_depend>pma_lint</test_depend>
   <test_depend>python3-yourdfpy-pip</test_depend>
   <!-- check_urdf -->
   <test_depend>liburdfdom-tools</test_depend>

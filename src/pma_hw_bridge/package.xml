@@ -24,6 +24,7 @@
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-ruff-pip</test_depend>
+  <test_depend>pma_lint</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>trajectory_msgs</test_depend>
   <!-- test_closed_loop.py: the controller driving the bridge, the simulator as the rig -->
