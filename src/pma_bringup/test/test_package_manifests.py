@@ -26,7 +26,8 @@ PACKAGES = sorted(d for d in os.listdir(SRC)
 #: ROS packages imported from Python (their rosdep key is the package name)
 ROS_PACKAGES = {'rclpy', 'ament_index_python', 'rcl_interfaces', 'builtin_interfaces',
                 'std_msgs', 'std_srvs', 'sensor_msgs', 'geometry_msgs', 'trajectory_msgs',
-                'visualization_msgs', 'diagnostic_msgs', 'rosgraph_msgs', 'launch', 'launch_ros'}
+                'visualization_msgs', 'diagnostic_msgs', 'rosgraph_msgs', 'lifecycle_msgs',
+                'launch', 'launch_ros'}
 #: Third-party module -> rosdep key; None: no key exists, pip installs it on a ROS install
 #: (requirements-on-ros.txt). Keys checked against ros/rosdistro (rosdep/*.yaml and
 #: jazzy/distribution.yaml, 2026-08): an unknown key makes `rosdep install` fail as a whole.

@@ -33,3 +33,4 @@ bridge:
     auto_resume: true
     rate_hz: 200.0
     best_effort_qos: false
+    autostart: true                  # configure + activate at start; false: ros2 lifecycle set

@@ -28,7 +28,6 @@ class Rig:
         self.ex = SingleThreadedExecutor()
         self.ex.add_node(self.bridge)
         self.ex.add_node(self.peer)
-        self.names = list(self.bridge.muscles)
         self.cmd = self.peer.create_publisher(JointState, 'pma/pressure_command', STATE_QOS)
         self.got = {k: [] for k in ('joint_states', 'pma/pressure', 'bridge/applied_pressure',
                                     'imu/scapula', 'imu/humerus', 'diag')}
@@ -46,6 +45,11 @@ class Rig:
     @property
     def sup(self):
         return self.bridge.out.sup
+
+    @property
+    def names(self):
+        """Return the bridge's muscle names (known once it is configured)."""
+        return list(self.bridge.muscles)
 
     def spin(self, seconds: float, every=None, period: float = 0.01, until=None) -> bool:
         """Spin both nodes; call every() each period; stop early when until() is true."""
