@@ -20,12 +20,13 @@ import time
 from typing import Dict, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from pma_description.param_schema import load_schema
 from pma_ros.ros_common import (
     declare_parameters,
     diagnostic,
     diagnostic_array,
     make_executor,
-    ParamSpec,
+    parameter_values,
 )
 from pma_ros.topics import contract_entry, DIAGNOSTICS, publisher_qos, QOS_KINDS
 import rclpy
@@ -38,21 +39,7 @@ from rclpy.signals import SignalHandlerOptions
 from . import bag
 from .topics import parse_topic_entry, TopicRequest
 
-PARAMS = [
-    ParamSpec('output_dir', 'Bag directory to create (must not exist or be empty); strftime '
-              'patterns expand to the start time', read_only=True),
-    ParamSpec('topics', 'Topics to record: NAME or NAME:pkg/msg/Type; contract topics '
-              '(docs/interfaces.md) need no type', read_only=True),
-    ParamSpec('storage', 'Bag storage plugin', choices=['mcap'], read_only=True),
-    ParamSpec('flush_period_s', 'Each period becomes one complete .mcap file: the most a '
-              'crash can lose (s)', range=(0.05, 3600.0), read_only=True),
-    ParamSpec('max_duration_s', 'Stop and finalize after this long, wall clock (s); 0 = until '
-              'stopped', range=(0.0, 1e7), read_only=True),
-    ParamSpec('min_free_space_mb', 'Refuse to start, or stop with an error, below this much '
-              'free disk space (MB)', range=(0.0, 1e9), read_only=True),
-    ParamSpec('queue_depth', 'Subscription queue depth (messages the writer may lag behind)',
-              range=(1, 100000), read_only=True),
-]
+SCHEMA = load_schema('pma_bringup', 'recorder')
 RELIABILITY = {ReliabilityPolicy.RELIABLE: bag.QosReliability.RELIABLE,
                ReliabilityPolicy.BEST_EFFORT: bag.QosReliability.BEST_EFFORT}
 DURABILITY = {DurabilityPolicy.TRANSIENT_LOCAL: bag.QosDurability.TRANSIENT_LOCAL,
@@ -78,8 +65,8 @@ class _Topic:
 class Recorder(Node):
     def __init__(self, **kwargs):
         super().__init__('recorder', **kwargs)
-        declare_parameters(self, PARAMS, 'pma_bringup', 'recorder.yaml')
-        p = {s.name: self.get_parameter(s.name).value for s in PARAMS}
+        declare_parameters(self, SCHEMA)
+        p = parameter_values(self, SCHEMA)
         self.depth = int(p['queue_depth'])
         self.min_free = int(p['min_free_space_mb'] * 1e6)
         self.max_duration = float(p['max_duration_s'])

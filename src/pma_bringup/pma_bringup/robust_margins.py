@@ -115,7 +115,7 @@ def compute(points: int, state_delay_s: float = 0.0, family=None) -> dict:
     from pma_control.config_file import default_config, default_params
     cfg = default_config()
     gains = sorted({(float(p), float(d)) for p, d in zip(cfg.kp, cfg.kd)})
-    lead = (cfg.valve_lag_s, cfg.lag_filter_s)
+    lead = (cfg.lag_compensation_valve_lag_s, cfg.lag_compensation_filter_s)
     gain_change = 0.3                        # the fuzzy tuning's range (laws.design_gains)
     hold_s = 0.5 / float(default_params()['rate_hz'])   # sample-and-hold: half a period
     (tau_lo, tau_hi), (d_lo, d_hi), note = family_ranges(family)

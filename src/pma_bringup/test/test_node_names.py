@@ -11,21 +11,13 @@ import subprocess
 import numpy as np
 from pma_bringup.launch_runner import executable_path
 from pma_bringup.realtime_graph import Listener, write_yaml
-from pma_description.nested import flatten
-from pma_ros.ros_common import config_path
+from pma_description.param_schema import load_schema
 from test_graph import installed_graph, NODES
-import yaml
-
-#: executable -> its package's defaults file
-CONFIG = {'recorder': 'recorder.yaml', 'description_publisher': 'description_publisher.yaml',
-          'planner': 'planner.yaml', 'controller': 'controller.yaml',
-          'mujoco_sim': 'mujoco_sim.yaml', 'bridge': 'bridge.yaml'}
 
 
 def _defaults(pkg, exe):
-    with open(config_path(pkg, CONFIG[exe]), encoding='utf-8') as f:
-        (section,) = yaml.safe_load(f).values()
-    return flatten(section['ros__parameters'])
+    """Return the defaults of a node's schema (each executable runs the node of its name)."""
+    return load_schema(pkg, exe).defaults()
 
 
 def _start(pkg, exe, args, env, cwd, log):

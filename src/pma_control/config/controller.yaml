@@ -1,89 +1,93 @@
-# Defaults of the `controller` node (pma_control). Descriptions and ranges: config_file.PARAMS.
-# Joint order of every array: scapula_x, scapula_y, scapula_z, humerus_x, humerus_y, humerus_z.
+# Defaults of the `controller` node (pma_control).
+# Generated from pma_control/controller_parameters.yaml by
+# `python3 -m pma_description.param_schema --write`: edit the schema, not this file.
+# A parameters file: copy it to override any of them (--params-file).
 controller:
   ros__parameters:
-    law: fuzzy                    # ctc (Eq. 20) | fuzzy (Eq. 23-25)
+    # Control law: ctc (computed torque, Eq. 20) or fuzzy (fuzzy torque, Eq. 23-25)
+    law: fuzzy
+    # Control rate in trigger 'timer' (node clock)
     rate_hz: 500.0
-    trigger: timer                # timer | joint_states (lockstep)
-    # Gains for e = q_d - q (the paper's negative Eq. 21-22 map to positive values here).
-    # kp = wn^2, kd = 2 zeta wn, zeta = 1.2, wn = 28.3 rad/s: the largest wn (rounded down) whose
-    # phase margin stays >= 30 deg over the fuzzy +-30 % range behind the 5 ms + 6 ms the lag
-    # compensation leaves (laws.design_gains; derivation and checks in laws.py).
+    # timer: step at rate_hz; joint_states: answer each joint state with one command stamped with
+    # its stamp (lockstep, docs/interfaces.md)
+    trigger: timer
+    # Proportional gain per joint (1/s^2), e = q_d - q; the paper's negative Eq. 21-22 gains are
+    # their magnitudes here
     kp: [800.0, 800.0, 800.0, 800.0, 800.0, 800.0]
+    # Derivative gain per joint (1/s)
     kd: [68.0, 68.0, 68.0, 68.0, 68.0, 68.0]
-    # Integral action (beyond the paper, both laws): ki = kp * wi, wi = 12.5 rad/s. On the
-    # rigid model behind the valve lag with 15 % weaker muscles it stays stable up to about
-    # 12000 and diverges at 20000 (test_closed_loop.py); 10000 keeps that margin. It removes the
-    # torque error of a plant heavier and weaker than the model; 0 gives the paper's PD laws.
+    # Integral gain per joint (1/s^3) on the integral of e (beyond the paper; 0: the paper's PD
+    # laws)
     ki: [10000.0, 10000.0, 10000.0, 10000.0, 10000.0, 10000.0]
-    integral_limit: 0.02          # rad s: anti-windup bound per joint
+    # Anti-windup bound of the integral of e per joint (rad s)
+    integral_limit: 0.02
     fuzzy:
-      # laws.derive_fuzzy_factors(kp, kd): ke = 6 / 1 deg, kec = ke / sqrt(kp),
-      # sp = 0.3 kp / 3, sd = 0.3 kd / 3 (the fuzzy outputs move the gains by at most 30 %).
+      # Quantization factor per joint: error (rad) -> E (1/rad)
       ke: [343.775, 343.775, 343.775, 343.775, 343.775, 343.775]
+      # Quantization factor per joint: error rate (rad/s) -> EC (s/rad)
       kec: [12.1543, 12.1543, 12.1543, 12.1543, 12.1543, 12.1543]
+      # Output scale per joint: one fuzzy unit of dKp -> Kp change (1/s^2)
       sp: [80.0, 80.0, 80.0, 80.0, 80.0, 80.0]
+      # Output scale per joint: one fuzzy unit of dKd -> Kd change (1/s)
       sd: [6.8, 6.8, 6.8, 6.8, 6.8, 6.8]
     lag_compensation:
-      # Lead (valve_lag_s s + 1) / (filter_s s + 1) on the pressure commands: cancels the valves'
-      # first-order lag (identify it on the rig; 0 disables), leaving filter_s instead.
+      # First-order valve lag (s) that a lead filter on the pressure commands cancels; 0: no
+      # compensation
       valve_lag_s: 0.03
+      # Lag the lead filter leaves instead (s); its high-frequency gain is valve_lag_s / filter_s
       filter_s: 0.005
     pressure_feedback:
-      # Feedback of the measured pressures (pma/pressure) around the valves: they get
-      # p + gain (p - p_measured). It works around whatever lag the valves have (one setting,
-      # with valve_lag_s 0, tracks both ideal and 30 ms valves: pma_bringup
-      # test_pressure_feedback.py); stable below 1 on ideal valves. 0: off, the default until
-      # the experiment's figures are measured with it.
+      # Feedback of the measured pressures (pma/pressure) around the valves: they get p + gain (p -
+      # p_measured); 0: off. Stable below 1 on ideal valves
       gain: 0.0
+      # Measured pressures older than this (receipt, steady clock) are not fed back (s)
       timeout_s: 0.05
     state_prediction:
-      # A joint state reaches the controller after its stamp (the link, the sample-and-hold
-      # between the sensor's and the controller's rates, a lost message). It is carried forward
-      # over that age, at most max_age_s, with its velocity and the reference's acceleration
-      # (pma_control/prediction.py). Lockstep steps at the state's own stamp: no change there.
-      # Off by default: in process it widens the paper's law's margin for stamped state delay
-      # on the nominal plant (12 -> 16 ms) but narrows the defaults' on the rig plant, whose
-      # margin the lead filter's gain limits (12 -> 8 ms; pma_bringup delay_margin).
+      # A joint state older than the step (its stamp) is carried forward over its age, at most this
+      # much (s), with its velocity and the reference's acceleration; 0: off
       max_age_s: 0.0
     approach:
-      # A reference that starts farther than threshold_rad (1 deg) from the arm (e.g. the arm on
-      # its stops after the valves were vented) begins after a quintic move to its first point
-      # whose peak speed is speed_rad_s (the paper's joint sines peak at 0.27 rad/s).
+      # Peak joint speed (rad/s) of the approach from the arm's pose to a new reference's first
+      # point (a reference that starts away from the arm is re-timed after it)
       speed_rad_s: 0.25
+      # A reference whose first point is farther than this (any joint, rad) from the arm starts
+      # with an approach
       threshold_rad: 0.0175
-      # A tracking error beyond 3 deg (the experiments stay under 1 deg) pauses the reference
-      # and approaches, from where the arm is, the point it paused at.
-      recover_error_rad: 0.0524
-      # An approach starts from the arm's own velocity (clipped to speed_rad_s). During one,
-      # kp x 0.72, kd x 0.85 (wn x 0.85) and no integral action: the vented arm then comes back
-      # with up to 16 ms of added loop delay, where the full gains end in a limit cycle between
-      # the stops (pma_bringup test_recovery.py); much softer (x 0.5) the frictionless arm of
-      # pma_control's weaker-muscle closed loop falls (measured).
+      # Natural-frequency scale of the gains during an approach (kp times its square, kd times it)
       gain_scale: 0.85
-      # A reference begins once the arm rests (every joint rate below start_rate_rad_s), at the
-      # latest after start_wait_s; the pretension holds until then. Begun on the arm falling
-      # while the valves were vented, with 16-20 ms of loop delay, the approach ended in a limit
-      # cycle between the stops (pma_bringup test_recovery.py, test_hardware_launch.py).
+      # A reference begins once every joint rate is below this (rad/s): the arm rests; the
+      # pretension holds until then
       start_rate_rad_s: 0.2
+      # A reference begins after this long (s) at the latest, whether or not the arm rests
       start_wait_s: 2.0
-    # Rig calibration (beyond the paper): what the published models leave out, identified on the
-    # rig from a recorded run by `pma-calibrate` (pma_bringup), which writes these keys into a
-    # parameters file to pass after this one. Zeros and ones: uncalibrated, the paper's laws.
+      # A tracking error beyond this (any joint, rad) pauses the reference and approaches the point
+      # it paused at from where the arm is
+      recover_error_rad: 0.0524
     friction:
-      # Per ball-joint body axis (scapula x y z, humerus x y z): Coulomb c (N m, smoothed as
-      # c tanh(w / velocity_rad_s)) and viscous b (N m s/rad), compensated at the reference
-      # velocity qd_d + reference_gain * e (reference_gain 11.8 1/s = kp / kd).
+      # Coulomb friction per ball-joint body axis (scapula x y z, humerus x y z; N m), compensated
+      # at the reference velocity (rig calibration, pma-calibrate; 0: none)
       coulomb_nm: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+      # Viscous friction per ball-joint body axis (N m s/rad), compensated at the reference
+      # velocity (0: none)
       viscous_nm_s_rad: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+      # Smoothing velocity of the Coulomb term c tanh(w / v) (rad/s)
       velocity_rad_s: 0.01
+      # The friction is compensated at qd_d + this * e (1/s): a joint off a still reference gets
+      # the friction it must overcome
       reference_gain: 11.8
-    # Each muscle's force relative to the published Tondu-Lopez law (config/shoulder.yaml's
-    # muscle order: 4 scapula, then 6 humerus muscles).
+    # Each muscle's force relative to the published force law (muscle order of the shoulder
+    # parameters; rig calibration, pma-calibrate)
     muscle_force_scale: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
-    pretension_n: 0.0             # 0: the shoulder model's pretension_n (config/shoulder.yaml)
-    allocation_solver: active_set # active_set | proxsuite
+    # Tension (N) held before a reference and aimed at by the allocation; 0: the shoulder model's
+    # pretension_n
+    pretension_n: 0.0
+    # Muscle force allocation QP solver: active_set (exact, fast) or proxsuite
+    allocation_solver: active_set
+    # Joint states older than this are stale (s)
     joint_state_timeout_s: 0.1
+    # Best-effort QoS on joint_states and the command topics
     best_effort_qos: false
-    params_file: ""               # empty: pma_description's installed shoulder.yaml
+    # Shoulder parameters YAML; empty: pma_description's default
+    params_file: ''
+    # Period of /diagnostics (steady clock, s)
     diagnostics_period_s: 1.0

@@ -28,9 +28,9 @@ import numpy as np
 
 from .allocation import MuscleAllocator
 from .approach import Approach
-from .friction import JointFriction, no_friction
+from .config_file import ControllerConfig
 from .fuzzy import PaperFuzzySystem
-from .laws import ctc_torque, fuzzy_torque, FuzzyFactors, FuzzyTuner, LagCompensator
+from .laws import ctc_torque, fuzzy_torque, FuzzyTuner, LagCompensator
 from .muscles import MuscleEvaluator
 from .prediction import predict
 from .reference import Trajectory
@@ -42,110 +42,6 @@ MAX_ABS_RATE_RAD_S = 50.0
 _ANGLE_OK = MAX_ABS_ANGLE_RAD.__ge__        # False for NaN, inf and out-of-range values
 _RATE_OK = MAX_ABS_RATE_RAD_S.__ge__
 LAWS = ('ctc', 'fuzzy')
-
-
-@dataclass
-class ControllerConfig:
-    law: str                   # "ctc" (Eq. 20) or "fuzzy" (Eq. 23-25)
-    kp: np.ndarray             # (6,) 1/s^2, positive, e = q_d - q
-    kd: np.ndarray             # (6,) 1/s
-    factors: FuzzyFactors      # per-joint quantization and output scale factors
-    pretension_n: float        # target tension; <= 0: the shoulder model's pretension_n
-    valve_lag_s: float         # valve lag the pressures' lead filter cancels (0: none)
-    lag_filter_s: float        # the lag it leaves instead
-    allocation_solver: str = 'active_set'
-    # Integral action (beyond the paper): ki (6,) 1/s^3 on the integral of e, clamped to
-    # +-integral_limit (rad s), frozen while the allocation saturates (anti-windup). It removes
-    # what the model gets wrong at steady state: the benchmark plant's heavier links and weaker
-    # muscles are a constant torque error a PD law can only answer with a constant error.
-    ki: np.ndarray = field(default_factory=lambda: np.zeros(6))
-    integral_limit: float = 0.02
-    # A reference whose first point is farther than approach_threshold_rad (any joint) from the
-    # arm starts with an approach of peak speed approach_speed_rad_s (approach.py).
-    approach_speed_rad_s: float = 0.25
-    approach_threshold_rad: float = 0.0175
-    # A tracking error beyond recover_error_rad (any joint: a valve fault vented the arm, a push,
-    # a stalled link) pauses the reference and approaches, from where the arm is, the point it
-    # paused at, instead of a saturated step of the error (approach.py).
-    recover_error_rad: float = 0.0524
-    # During an approach the gains' natural frequency is scaled by approach_gain_scale (kp by
-    # its square, kd by it) and the integral is frozen: with the full gains a large error behind
-    # 16 ms of loop delay drives the valves bang-bang into a limit cycle between the stops;
-    # much softer (0.5) loses the gravity mode of a frictionless arm (both measured).
-    approach_gain_scale: float = 0.85
-    # A reference begins once the arm is at rest (every joint rate below start_rate_rad_s), or
-    # after start_wait_s at the latest; until then the pretension holds. Begun on a falling arm
-    # (the valves vented until the controller runs) behind 16-20 ms of loop delay, the approach
-    # ends in a limit cycle between the stops (pma_bringup test_recovery.py).
-    start_rate_rad_s: float = 0.2
-    start_wait_s: float = 2.0
-    # Rig calibration (beyond the paper; calibration.py identifies it from a recorded run):
-    # the joint friction, compensated at the reference velocity qd_d + friction_reference_gain
-    # * e (Slotine and Li's q_r: a joint whose reference stands still but that is off it gets
-    # the friction it must overcome to return), and each muscle's force relative to the
-    # published law (None: 1 for all). No friction and no scale: the paper's laws.
-    friction: JointFriction = field(default_factory=no_friction)
-    friction_reference_gain: float = 11.8
-    muscle_force_scale: Optional[np.ndarray] = None
-    # Feedback of the measured pressures around the valves (beyond the paper): the valves get
-    # p + g (p - p_measured). A rig's valve lag is unknown before calibration, and a lead filter
-    # set for another lag loses the arm (the 30 ms lead on ideal valves); the feedback works
-    # around whatever lag there is. On an ideal valve (the measurement is the last command) the
-    # loop out_k = (1 + g) p_k - g out_k-1 is stable for g < 1. 0: off (no pressure sensors).
-    pressure_feedback_gain: float = 0.0
-    # A state older than the step (its stamp before t) is carried forward over its age, at
-    # most this much (s), with its velocity and the reference's acceleration (prediction.py):
-    # the link's delay and the sample-and-hold leave the loop. 0: off (the paper's laws).
-    state_prediction_max_age_s: float = 0.0
-
-    def validated(self) -> 'ControllerConfig':
-        if self.law not in LAWS:
-            raise ValueError(f'law {self.law!r}: must be one of {LAWS}')
-        arrays = {'kp': self.kp, 'kd': self.kd, 'ki': self.ki, 'factors.ke': self.factors.ke,
-                  'factors.kec': self.factors.kec, 'factors.sp': self.factors.sp,
-                  'factors.sd': self.factors.sd}
-        for name, value in arrays.items():
-            arr = np.asarray(value, dtype=float)
-            if arr.shape != (6,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
-                raise ValueError(f'{name} must be 6 finite values >= 0, got {value!r}')
-        if not (math.isfinite(self.integral_limit) and self.integral_limit >= 0):
-            raise ValueError(f'integral_limit must be finite and >= 0, got {self.integral_limit}')
-        if not (math.isfinite(self.approach_speed_rad_s) and self.approach_speed_rad_s > 0):
-            raise ValueError(f'approach_speed_rad_s must be finite and > 0, got '
-                             f'{self.approach_speed_rad_s}')
-        if not (math.isfinite(self.approach_threshold_rad) and self.approach_threshold_rad >= 0):
-            raise ValueError(f'approach_threshold_rad must be finite and >= 0, got '
-                             f'{self.approach_threshold_rad}')
-        if not (math.isfinite(self.approach_gain_scale) and 0 < self.approach_gain_scale <= 1):
-            raise ValueError(f'approach_gain_scale must be in (0, 1], got '
-                             f'{self.approach_gain_scale}')
-        if not (math.isfinite(self.start_rate_rad_s) and self.start_rate_rad_s > 0):
-            raise ValueError(f'start_rate_rad_s must be finite and > 0, got '
-                             f'{self.start_rate_rad_s}')
-        if not (math.isfinite(self.start_wait_s) and self.start_wait_s >= 0):
-            raise ValueError(f'start_wait_s must be finite and >= 0, got {self.start_wait_s}')
-        if not (math.isfinite(self.recover_error_rad) and self.recover_error_rad > 0):
-            raise ValueError(f'recover_error_rad must be finite and > 0, got '
-                             f'{self.recover_error_rad}')
-        if not (math.isfinite(self.pressure_feedback_gain)
-                and 0.0 <= self.pressure_feedback_gain < 1.0):
-            raise ValueError(f'pressure_feedback_gain must be in [0, 1), got '
-                             f'{self.pressure_feedback_gain}')
-        if not (math.isfinite(self.state_prediction_max_age_s)
-                and 0.0 <= self.state_prediction_max_age_s <= 1.0):
-            raise ValueError(f'state_prediction_max_age_s must be in [0, 1], got '
-                             f'{self.state_prediction_max_age_s}')
-        if not isinstance(self.friction, JointFriction):
-            raise ValueError(f'friction must be a JointFriction, got {self.friction!r}')
-        if not (math.isfinite(self.friction_reference_gain) and self.friction_reference_gain >= 0):
-            raise ValueError(f'friction_reference_gain must be finite and >= 0, got '
-                             f'{self.friction_reference_gain}')
-        return replace(self, kp=np.asarray(self.kp, float), kd=np.asarray(self.kd, float),
-                       ki=np.asarray(self.ki, float),
-                       muscle_force_scale=(None if self.muscle_force_scale is None
-                                           else np.asarray(self.muscle_force_scale, float)),
-                       factors=FuzzyFactors(*(np.asarray(v, float) for v in (
-                           self.factors.ke, self.factors.kec, self.factors.sp, self.factors.sd))))
 
 
 @dataclass
@@ -195,17 +91,16 @@ class ControllerCore:
         """Apply a (new) configuration; raises ValueError, leaving the old one, if invalid."""
         config = config.validated()
         pre = config.pretension_n if config.pretension_n > 0 else self.model.params.pretension_n
-        scale = (np.ones(self.model.n_muscles) if config.muscle_force_scale is None
-                 else config.muscle_force_scale)
         old_scale = self.muscles.force_scale
-        self.muscles.set_force_scale(scale)            # raises before changing anything
+        self.muscles.set_force_scale(config.muscle_force_scale)   # raises before changing anything
         try:
             allocator = MuscleAllocator(self.muscles.hinge_slices,
                                         self.model.params.min_tension_n,
                                         np.full(self.model.n_muscles, float(pre)),
                                         self.muscles.evaluate(np.zeros(6)),
                                         config.allocation_solver)
-            compensator = LagCompensator(config.valve_lag_s, config.lag_filter_s)
+            compensator = LagCompensator(config.lag_compensation_valve_lag_s,
+                                         config.lag_compensation_filter_s)
         except ValueError:
             self.muscles.force_scale = old_scale
             raise
@@ -310,7 +205,7 @@ class ControllerCore:
             ql, qdl = predict(ql, qdl, qdd_d, t - stamp, cfg.state_prediction_max_age_s)
             q, qd = np.array(ql), np.array(qdl)
         e = list(map(sub, q_d, ql))
-        if max(map(abs, e)) > cfg.recover_error_rad:
+        if max(map(abs, e)) > cfg.approach_recover_error_rad:
             sched.recover(t, q, qd)
             self.reset_integral()
             q_d, qd_d, qdd_d = sched.desired(t)

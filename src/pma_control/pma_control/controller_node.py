@@ -42,6 +42,7 @@ from pma_ros.ros_common import (
     make_param_validator,
     MessageError,
     named_values,
+    parameter_values,
     ThrottledLogger,
 )
 from pma_ros.topics import (
@@ -55,6 +56,7 @@ from pma_ros.topics import (
     subscription_qos,
     TENSION_COMMAND,
 )
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
@@ -62,15 +64,10 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from .config_file import config_from_params, PARAMS
-from .controller_core import ControllerConfig, ControllerCore
+from .config_file import config_from_params, ControllerConfig, SCHEMA
+from .controller_core import ControllerCore
 from .reference import trajectory_from_columns, trajectory_from_points, TrajectoryError
 from .trajectory_cdr import CdrLayoutError, parse_joint_trajectory
-
-PACKAGE = 'pma_control'
-CONFIG = 'controller.yaml'
-_ARRAYS = ('kp', 'kd', 'ki', 'fuzzy.ke', 'fuzzy.kec', 'fuzzy.sp', 'fuzzy.sd',
-           'friction.coulomb_nm', 'friction.viscous_nm_s_rad', 'muscle_force_scale')
 
 
 def _guarded(callback):
@@ -93,12 +90,12 @@ def _guarded(callback):
 class ControllerNode(Node):
     def __init__(self, **kwargs):
         super().__init__('controller', **kwargs)
-        self.ignored_parameters = declare_parameters(self, PARAMS, PACKAGE, CONFIG)
-        p = {s.name: self.get_parameter(s.name).value for s in PARAMS}
+        self.ignored_parameters = declare_parameters(self, SCHEMA)
+        p = parameter_values(self, SCHEMA)
         self.model = ShoulderModel.load(p['params_file'] or None)
         # the muscles (their number and order) come with the shoulder model
         self._specs = {s.name: s.with_elements(self.model.muscle_names)
-                       if s.name == 'muscle_force_scale' else s for s in PARAMS}
+                       if s.name == 'muscle_force_scale' else s for s in SCHEMA.specs()}
         self._validate = make_param_validator(self._specs.values())
         self.add_pre_set_parameters_callback(integers_as_floats(self))
         self.core = ControllerCore(self.model, self._config(p))
@@ -106,6 +103,7 @@ class ControllerNode(Node):
         self.timeout_ns = int(p['joint_state_timeout_s'] * 1e9)
         self.log = ThrottledLogger(self.get_logger(), 1.0)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._after_set)
         self.muscle_names = list(self.model.muscle_names)
 
         best_effort = bool(p['best_effort_qos'])
@@ -150,28 +148,30 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------------------- parameters
     def _config(self, p) -> ControllerConfig:
-        for name in _ARRAYS:
-            check_param(self._specs[name], p[name])
+        for spec in self._specs.values():
+            check_param(spec, p[spec.name])
         return config_from_params(p)
 
-    def _on_set_parameters(self, params):
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        """Validate a change, all of it or none (applied by _after_set)."""
         result = self._validate(params)
         if not result.successful:
             return result
-        values = {s.name: self.get_parameter(s.name).value for s in PARAMS}
-        for param in params:
-            values[param.name] = param.value
+        values = parameter_values(self, SCHEMA)
+        values.update({param.name: param.value for param in params})
         try:
-            self.core.configure(self._config(values))
+            self._config(values)
         except (ValueError, TypeError) as exc:
-            result.successful = False
-            result.reason = str(exc)
-            return result
-        if any(param.name == 'joint_state_timeout_s' for param in params):
-            self.timeout_ns = int(values['joint_state_timeout_s'] * 1e9)
+            return SetParametersResult(successful=False, reason=str(exc))
+        return result
+
+    def _after_set(self, params) -> None:
+        """Apply a change the validator accepted."""
+        values = parameter_values(self, SCHEMA)
+        self.core.configure(self._config(values))
+        self.timeout_ns = int(values['joint_state_timeout_s'] * 1e9)
         self._pressure_timeout = values['pressure_feedback.timeout_s']
         self._hear_pressure(values['pressure_feedback.gain'])
-        return result
 
     def _hear_pressure(self, gain: float) -> None:
         if gain > 0.0 and self._pressure_sub is None:

@@ -53,8 +53,8 @@ class ReferenceScheduler:
         if self._first_step is None or t < self._first_step:
             self._first_step = t
         cfg = self.config
-        if max(map(abs, qd_list)) > cfg.start_rate_rad_s and \
-                t - self._first_step < cfg.start_wait_s:
+        if max(map(abs, qd_list)) > cfg.approach_start_rate_rad_s and \
+                t - self._first_step < cfg.approach_start_wait_s:
             self.stats['start_waits'] += 1
             return True
         return False

@@ -5,7 +5,7 @@ from collections import Counter
 import numpy as np
 from pma_control.approach import Approach, MIN_APPROACH_S, needs_approach
 from pma_control.config_file import default_config
-from pma_control.controller_core import ControllerConfig, ControllerCore
+from pma_control.controller_core import ControllerCore
 from pma_control.laws import derive_fuzzy_factors
 from pma_control.reference import Trajectory
 from pma_control.scheduler import ReferenceScheduler
@@ -16,10 +16,11 @@ STOPS = np.array([-0.17, 0.19, 0.06, 0.0, 0.25, 0.05])     # where a vented arm 
 
 
 def _core(model, **kw):
-    base = {'law': 'fuzzy', 'kp': KP, 'kd': KD, 'factors': derive_fuzzy_factors(KP, KD),
-            'pretension_n': 0.0, 'valve_lag_s': 0.03, 'lag_filter_s': 0.005}
+    base = {'kp': KP, 'kd': KD, 'factors': derive_fuzzy_factors(KP, KD), 'ki': np.zeros(6),
+            'pretension_n': 0.0, 'lag_compensation_valve_lag_s': 0.03,
+            'lag_compensation_filter_s': 0.005}
     base.update(kw)
-    return ControllerCore(model, ControllerConfig(**base))
+    return ControllerCore(model, default_config(law='fuzzy').with_(**base))
 
 
 def _reference(target):
@@ -106,9 +107,9 @@ def test_every_new_reference_is_checked_again(model):
 
 
 def test_bad_approach_settings_are_refused(model):
-    with pytest.raises(ValueError, match='approach_speed'):
+    with pytest.raises(ValueError, match='approach.speed'):
         _core(model, approach_speed_rad_s=0.0)
-    with pytest.raises(ValueError, match='approach_threshold'):
+    with pytest.raises(ValueError, match='approach.threshold'):
         _core(model, approach_threshold_rad=float('nan'))
 
 
@@ -150,8 +151,8 @@ def test_errors_within_the_bound_do_not_recover(model):
 
 def test_bad_recovery_settings_are_refused(model):
     with pytest.raises(ValueError, match='recover_error_rad'):
-        _core(model, recover_error_rad=0.0)
-    with pytest.raises(ValueError, match='approach_gain_scale'):
+        _core(model, approach_recover_error_rad=0.0)
+    with pytest.raises(ValueError, match='approach.gain_scale'):
         _core(model, approach_gain_scale=1.5)
 
 

@@ -7,7 +7,8 @@ defaults (with the lag compensation) hold it.
 
 import numpy as np
 import pinocchio as pin
-from pma_control.controller_core import ControllerConfig, ControllerCore
+from pma_control.config_file import default_config, default_params
+from pma_control.controller_core import ControllerCore
 from pma_control.laws import (
     ctc_torque,
     derive_fuzzy_factors,
@@ -17,18 +18,22 @@ from pma_control.laws import (
 )
 import pytest
 from rigid_plant import DEG, paper_trajectory, simulate, tracking_error
-import yaml
 
-CONFIG = __file__.rsplit('/test/', 1)[0] + '/config/controller.yaml'
 LAG, DELAY = 0.03, 0.005          # the benchmark plant's valves
+
+
+def _paper_config(law, kp, kd, lag_s, filter_s, ki=np.zeros(6), **fields):
+    """Return the defaults with these gains and lead filter, and no integral (PD)."""
+    return default_config(law=law).with_(
+        kp=kp, kd=kd, factors=derive_fuzzy_factors(kp, kd), pretension_n=0.0,
+        lag_compensation_valve_lag_s=lag_s, lag_compensation_filter_s=filter_s, ki=ki, **fields)
 
 
 @pytest.fixture(scope='module')
 def defaults():
-    with open(CONFIG, encoding='utf-8') as f:
-        p = yaml.safe_load(f)['controller']['ros__parameters']
-    return (np.array(p['kp']), np.array(p['kd']), p['lag_compensation']['valve_lag_s'],
-            p['lag_compensation']['filter_s'])
+    p = default_params()
+    return (np.array(p['kp']), np.array(p['kd']), p['lag_compensation.valve_lag_s'],
+            p['lag_compensation.filter_s'])
 
 
 @pytest.fixture(scope='module')
@@ -121,8 +126,7 @@ def test_full_controller_drives_the_muscles_behind_lagging_valves(model, traject
     muscles' reach.
     """
     kp, kd, ta, tf = defaults
-    core = ControllerCore(model, ControllerConfig('fuzzy', kp, kd, derive_fuzzy_factors(kp, kd),
-                                                  0.0, ta, tf))
+    core = ControllerCore(model, _paper_config('fuzzy', kp, kd, ta, tf))
     core.set_reference(trajectory, 0.0)
     first = core.step(0.0, np.zeros(6), np.zeros(6)).pressures
     commands = []
@@ -146,8 +150,7 @@ def test_full_controller_drives_the_muscles_behind_lagging_valves(model, traject
 
 @pytest.fixture(scope='module')
 def default_ki():
-    with open(CONFIG, encoding='utf-8') as f:
-        p = yaml.safe_load(f)['controller']['ros__parameters']
+    p = default_params()
     return np.array(p['ki']), p['integral_limit']
 
 
@@ -168,8 +171,8 @@ def test_integral_action_removes_the_error_of_weaker_muscles(model, defaults, de
 
     errors = {}
     for name, gain in (('pd', np.zeros(6)), ('pid', ki)):
-        core = ControllerCore(model, ControllerConfig('ctc', kp, kd, derive_fuzzy_factors(kp, kd),
-                                                      0.0, ta, tf, ki=gain, integral_limit=limit))
+        core = ControllerCore(model, _paper_config('ctc', kp, kd, ta, tf, ki=gain,
+                                                   integral_limit=limit))
         core.set_reference(traj, 0.0)
         first = core.step(0.0, np.zeros(6), np.zeros(6)).pressures
         ts, qs, _, diverged = simulate(model, lambda t, q, qd: core.step(t, q, qd).pressures,
@@ -187,9 +190,8 @@ def test_integral_gain_has_a_stability_margin(model, defaults, default_ki):
     ki, limit = default_ki
     hold = np.array([0.0, 0.1, -0.1, 0.0, 0.1, 0.05])
     traj = paper_trajectory().from_arrays([0.0, 1.0], [hold, hold])
-    core = ControllerCore(model, ControllerConfig('ctc', kp, kd, derive_fuzzy_factors(kp, kd),
-                                                  0.0, ta, tf, ki=1.2 * ki,
-                                                  integral_limit=limit))
+    core = ControllerCore(model, _paper_config('ctc', kp, kd, ta, tf, ki=1.2 * ki,
+                                               integral_limit=limit))
     core.set_reference(traj, 0.0)
     first = core.step(0.0, np.zeros(6), np.zeros(6)).pressures
     _, _, _, diverged = simulate(

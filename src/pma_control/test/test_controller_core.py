@@ -1,7 +1,8 @@
 """ControllerCore: pretension before a reference, tracking, and bad input held and counted."""
 
 import numpy as np
-from pma_control.controller_core import ControllerConfig, ControllerCore
+from pma_control.config_file import default_config
+from pma_control.controller_core import ControllerCore
 from pma_control.laws import derive_fuzzy_factors
 import pytest
 from rigid_plant import paper_trajectory
@@ -10,10 +11,12 @@ KP, KD = np.full(6, 800.0), np.full(6, 68.0)
 
 
 def _config(law='fuzzy', **kw):
-    base = {'law': law, 'kp': KP, 'kd': KD, 'factors': derive_fuzzy_factors(KP, KD),
-            'pretension_n': 0.0, 'valve_lag_s': 0.03, 'lag_filter_s': 0.005}
+    """Return the paper's PD laws behind the 30 ms lead filter, fields changed by kw."""
+    base = {'kp': KP, 'kd': KD, 'factors': derive_fuzzy_factors(KP, KD), 'ki': np.zeros(6),
+            'pretension_n': 0.0, 'lag_compensation_valve_lag_s': 0.03,
+            'lag_compensation_filter_s': 0.005}
     base.update(kw)
-    return ControllerConfig(**base)
+    return default_config(law=law).with_(**base)
 
 
 @pytest.fixture
@@ -121,7 +124,7 @@ def test_invalid_configuration_is_refused_and_the_old_one_kept(core):
     with pytest.raises(ValueError, match='kp'):
         core.configure(_config(kp=np.full(5, 1.0)))
     with pytest.raises(ValueError, match='lag'):
-        core.configure(_config(lag_filter_s=0.0))
+        core.configure(_config(lag_compensation_filter_s=0.0))
     assert core.config.law == 'fuzzy'
 
 
@@ -229,7 +232,8 @@ def test_pressure_feedback_adds_gain_times_the_pressure_error(model):
     ref = paper_trajectory()
 
     def first_two(gain, *measured):
-        core = ControllerCore(model, _config(valve_lag_s=0.0, pressure_feedback_gain=gain))
+        core = ControllerCore(model, _config(lag_compensation_valve_lag_s=0.0,
+                                             pressure_feedback_gain=gain))
         core.set_reference(ref, 0.0)
         return [core.step(0.1 + 0.002 * i, q, np.zeros(6), m).pressures
                 for i, m in enumerate(measured)], core
@@ -253,7 +257,7 @@ def test_pressure_feedback_adds_gain_times_the_pressure_error(model):
 
 @pytest.mark.parametrize('gain', [-0.1, 1.0, float('nan')])
 def test_pressure_feedback_gain_must_be_below_one(model, gain):
-    with pytest.raises(ValueError, match='pressure_feedback_gain'):
+    with pytest.raises(ValueError, match='pressure_feedback.gain'):
         ControllerCore(model, _config(pressure_feedback_gain=gain))
 
 

@@ -148,7 +148,7 @@ def test_a_clock_that_starts_again_does_not_freeze_the_commands(node):
     fresh = ControllerNode(parameter_overrides=[Parameter('trigger', value='joint_states')])
     core = fresh.core
     try:
-        assert core.config.valve_lag_s > 0          # the default: the lead filter is on
+        assert core.config.lag_compensation_valve_lag_s > 0   # the default: the lead filter is on
         t = np.linspace(0.0, 4.0, 41)
         core.set_reference(trajectory_from_points(
             JOINT_NAMES, [(x, [0.1 * np.sin(x)] * 6, [], []) for x in t], JOINT_NAMES))
@@ -188,7 +188,7 @@ def test_parameters(node, data):
 
     Either way the node keeps answering within the bounds.
     """
-    from pma_control.controller_node import PARAMS
+    from pma_control.config_file import PARAMS
     from rclpy.exceptions import ParameterException
     spec = data.draw(st.sampled_from([s for s in PARAMS if not s.read_only]), label='param')
     before = node.get_parameter(spec.name).value

@@ -31,6 +31,7 @@ class ParamSpec:
     read_only: bool = False
     elements: Optional[Sequence[str]] = None       # an array's element names, in order
     element: str = 'element'                       # what one element is: "one per joint"
+    type: Optional[str] = None                     # noqa: A003 - the schema's: double, ...
 
     def with_elements(self, elements: Sequence[str]) -> 'ParamSpec':
         """Return the same contract with a size known only at run time (the model's muscles)."""
@@ -64,6 +65,8 @@ def check_param(spec: ParamSpec, value) -> None:
 
     An array's refusal says what the array needs.
     """
+    if spec.type is not None:
+        _check_type(spec, value)
     if spec.choices and value not in spec.choices:
         raise ValueError(f"parameter '{spec.name}' = {value!r}: must be one of "
                          f"{list(spec.choices)}")
@@ -73,6 +76,25 @@ def check_param(spec: ParamSpec, value) -> None:
         lo, hi = spec.range
         if not math.isfinite(float(value)) or not lo <= float(value) <= hi:
             raise ValueError(f"parameter '{spec.name}' = {value!r}: out of range [{lo}, {hi}]")
+
+
+_SCALAR = {'bool': (bool,), 'int': (int, np.integer), 'double': (int, float, np.number),
+           'string': (str,)}
+_TYPE_WORD = {'bool': 'true or false', 'int': 'an integer', 'double': 'a number',
+              'string': 'a string'}
+
+
+def _check_type(spec: ParamSpec, value) -> None:
+    kind = spec.type
+    base = kind[:-len('_array')] if kind.endswith('_array') else kind
+    items = value if kind.endswith('_array') else [value]
+    if kind.endswith('_array') and not isinstance(value, _ARRAYS):
+        raise ValueError(f"parameter '{spec.name}' = {value!r}: must be a list of "
+                         f"{_TYPE_WORD[base].replace('an ', '').replace('a ', '')}s")
+    for v in items:
+        if not isinstance(v, _SCALAR[base]) or (base != 'bool' and isinstance(v, bool)):
+            what = _TYPE_WORD[base] if v is value else f'a list of {base} values'
+            raise ValueError(f"parameter '{spec.name}' = {value!r}: must be {what}")
 
 
 def _check_array(spec: ParamSpec, values: list) -> None:

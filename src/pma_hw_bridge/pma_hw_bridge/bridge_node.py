@@ -50,6 +50,7 @@ import time
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
+from pma_description.param_schema import load_schema
 from pma_description.params import JOINT_NAMES, load_params, ParameterError
 from pma_description.rotations import matrix_to_quat
 from pma_ros.ros_common import (
@@ -60,7 +61,6 @@ from pma_ros.ros_common import (
     main_for,
     MessageError,
     named_values,
-    ParamSpec,
     SENSOR_QOS,
     ThrottledLogger,
 )
@@ -79,7 +79,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
 from .attitude import Attitude
-from .backends import BackendError, BACKENDS, make_backend
+from .backends import BackendError, make_backend
 from .calibration import CalibrationError, load_calibration
 from .safety import safe_pressures, State, Supervisor
 from .sensors import SensorTracker, SerialSensor
@@ -87,68 +87,14 @@ from .valves import SafeStateWrite, ValveOutput
 
 PACKAGE = 'pma_hw_bridge'
 SEGMENTS = ('scapula', 'humerus')
-_EULER = {'elements': ('x', 'y', 'z'), 'element': 'X-Y-Z Euler angle (rad)'}
 #: The supervisor's reason for the safe state a deactivate writes (the next activate resets it).
 DEACTIVATED = 'lifecycle: deactivated'
 #: The lifecycle states with an open backend.
 CONFIGURED = ('inactive', 'active')
 SUCCESS, FAILURE, ERROR = (TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE,
                            TransitionCallbackReturn.ERROR)
-
-PARAMS = [
-    ParamSpec('backend', 'Valve output: dry_run (no device), iio (Linux IIO DAC/ADC in sysfs), '
-              'modbus (Modbus TCP analog I/O module)', choices=BACKENDS, read_only=True),
-    ParamSpec('calibration_file', 'Valve calibration YAML (channels, V per Pa, offsets, ranges, '
-              'Modbus registers); empty: config/valves_vppm.yaml', read_only=True),
-    ParamSpec('params_file', "Shoulder parameters YAML (p_max per muscle); empty: "
-              "pma_description's shoulder.yaml", read_only=True),
-    ParamSpec('iio_device_path', 'IIO device directory of the D/A outputs', read_only=True),
-    ParamSpec('iio_feedback_device_path', 'IIO device directory of the A/D inputs (valve '
-              'actual values); empty: iio_device_path', read_only=True),
-    ParamSpec('modbus_host', 'Modbus TCP I/O module address', read_only=True),
-    ParamSpec('modbus_port', 'Modbus TCP port', range=(1, 65535), read_only=True),
-    ParamSpec('modbus_unit', 'Modbus unit (device) id', range=(0, 255), read_only=True),
-    ParamSpec('modbus_timeout_s', 'Modbus request timeout (s)', range=(0.005, 5.0),
-              read_only=True),
-    ParamSpec('imu_source', 'Gyroscopes: serial (WitMotion protocol on two serial ports), '
-              'topics (sensor_msgs/Imu from any driver), none (no attitude, no IMU watchdog)',
-              choices=('serial', 'topics', 'none'), read_only=True),
-    ParamSpec('scapula_serial_port', 'Serial device of the scapula sensor', read_only=True),
-    ParamSpec('scapula_serial_baud', 'Baud rate of the scapula sensor', range=(1200, 4000000),
-              read_only=True),
-    ParamSpec('humerus_serial_port', 'Serial device of the humerus sensor', read_only=True),
-    ParamSpec('humerus_serial_baud', 'Baud rate of the humerus sensor', range=(1200, 4000000),
-              read_only=True),
-    ParamSpec('scapula_imu_topic', 'sensor_msgs/Imu topic of the scapula sensor (imu_source '
-              'topics; best-effort subscription, matches any publisher)', read_only=True),
-    ParamSpec('humerus_imu_topic', 'sensor_msgs/Imu topic of the humerus sensor',
-              read_only=True),
-    ParamSpec('scapula_mounting_euler_xyz', 'Scapula sensor frame in the scapula frame, X-Y-Z '
-              'Euler angles (rad, R = Rx Ry Rz)', range=(-math.pi, math.pi), read_only=True,
-              **_EULER),
-    ParamSpec('humerus_mounting_euler_xyz', 'Humerus sensor frame in the humerus frame, X-Y-Z '
-              'Euler angles (rad)', range=(-math.pi, math.pi), read_only=True, **_EULER),
-    ParamSpec('command_timeout_s', 'Safe state when no valid pressure command arrives for this '
-              'long (s)', range=(0.005, 10.0), read_only=True),
-    ParamSpec('imu_timeout_s', 'Safe state when a gyroscope gives no valid sample for this long '
-              '(s); 0: no gyroscope watchdog', range=(0.0, 10.0), read_only=True),
-    ParamSpec('slew_rate_pa_s', 'Largest pressure change per second of any valve (Pa/s)',
-              range=(1.0e3, 1.0e9), read_only=True),
-    ParamSpec('safe_state', 'What the valves get on a fault or exit: vent (0 Pa) or '
-              'hold_pretension (pretension_pa); an emergency stop always vents',
-              choices=('vent', 'hold_pretension'), read_only=True),
-    ParamSpec('pretension_pa', "Pretension pressure (Pa): one value, or one per muscle; never "
-              "above the muscle's p_max", range=(0.0, 0.8e6), read_only=True),
-    ParamSpec('auto_resume', 'After a watchdog fault clears, resume on a new command (ramping '
-              'at the slew rate); false: only ~/reset leaves the safe state', read_only=True),
-    ParamSpec('rate_hz', 'Main loop rate: serial polling, slew limit, feedback, publishing (Hz)',
-              range=(1.0, 2000.0), read_only=True),
-    ParamSpec('best_effort_qos', 'Best-effort instead of reliable QoS on the state topics',
-              read_only=True),
-    ParamSpec('autostart', 'Lifecycle: configure and activate at start-up, as a plain node '
-              'starts; false: wait in UNCONFIGURED, valves untouched, for `ros2 lifecycle set '
-              '/bridge configure`, then `activate`', read_only=True),
-]
+#: Every parameter's type, default, description and validation.
+SCHEMA = load_schema(PACKAGE, 'bridge')
 
 
 class BridgeNode(LifecycleNode):
@@ -165,7 +111,7 @@ class BridgeNode(LifecycleNode):
         self.muscles = self.p_max = self.cal = self.attitude = self.trackers = None
         self.serial = {}
         self.loop = self.watchdog = None
-        declare_parameters(self, PARAMS, PACKAGE, 'bridge.yaml')
+        declare_parameters(self, SCHEMA)
         g = self._param = lambda name: self.get_parameter(name).value
         self.log = self.get_logger()
         self.errors = ThrottledLogger(self.log, 1.0)

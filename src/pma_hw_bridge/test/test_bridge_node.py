@@ -370,3 +370,10 @@ def test_an_internal_error_is_the_safe_state_not_a_dead_node(rig_iio):
     rig.bridge.out.backend.read_feedback_volts = real
     assert rig.call('reset').success
     assert rig.spin(5.0, every=lambda: rig.command(p), until=lambda: dac(rig.iio) == want)
+
+
+def test_the_schema_offers_every_backend_and_no_other():
+    from pma_hw_bridge.backends import BACKENDS
+    from pma_hw_bridge.bridge_node import SCHEMA
+    assert SCHEMA.spec('backend').choices == BACKENDS
+    assert SCHEMA.defaults()['backend'] == 'dry_run'      # no device without asking for one

@@ -1,7 +1,7 @@
 """
 pma-plan: plan a reference offline, write its CSV and figure, print the error table.
 
-Defaults come from config/planner.yaml (the node's defaults); options override them. On a
+Defaults are the planner node's (its schema, planner_parameters.yaml); options override them. On a
 planning failure it prints the error, writes nothing and exits with status 2.
 """
 
@@ -9,14 +9,14 @@ import argparse
 import math
 import sys
 
-from .config import load_config
+from .config import load_config, SCHEMA
 from .plan import plan, PlanningError
 
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='pma-plan', description=__doc__.strip().splitlines()[0])
-    p.add_argument('--scenario', choices=('joint_sine', 'circle', 'excitation'))
-    p.add_argument('--method', choices=('ga', 'dls'), help='circle IK method')
+    p.add_argument('--scenario', choices=SCHEMA.spec('scenario').choices)
+    p.add_argument('--method', choices=SCHEMA.spec('method').choices, help='circle IK method')
     p.add_argument('--circle-radius-mm', type=float)
     p.add_argument('--circle-offset-mm', type=float, help='x offset of the circle plane')
     p.add_argument('--period-s', type=float, help='circle period')

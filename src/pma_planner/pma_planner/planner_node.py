@@ -22,17 +22,15 @@ from pma_ros.ros_common import (
     diagnostic_array,
     main_for,
     make_param_validator,
-    ParamSpec,
 )
 from pma_ros.topics import DIAGNOSTICS, publisher_qos, REFERENCE_TRAJECTORY
 from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from .config import CONFIG_FILE, NODE_NAME, PlanConfig, SETTINGS
+from .config import NODE_NAME, PlanConfig, SCHEMA, SETTINGS
 from .output import read_csv
 from .plan import Plan, plan
 
-PARAMS = [ParamSpec(s.name, s.description, s.range, s.choices) for s in SETTINGS]
 _NAMES = {s.name for s in SETTINGS}
 DIAG_NAME = 'planner: reference_trajectory'
 
@@ -61,12 +59,12 @@ def _msg(joint_names, times, qs, qds, qdds) -> JointTrajectory:
 class PlannerNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        declare_parameters(self, PARAMS, 'pma_planner', CONFIG_FILE)
+        declare_parameters(self, SCHEMA)
         self.pub = self.create_publisher(JointTrajectory, REFERENCE_TRAJECTORY,
                                          publisher_qos(REFERENCE_TRAJECTORY))
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS,
                                               publisher_qos(DIAGNOSTICS))
-        self._validate = make_param_validator(PARAMS)
+        self._validate = make_param_validator(SETTINGS)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._after_set)
         self.plans_published = 0

@@ -7,21 +7,21 @@ A std_msgs/String, transient local.
 import sys
 
 from pma_description.model import ShoulderModel
+from pma_description.param_schema import load_schema
 from pma_description.params import ParameterError
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from .ros_common import declare_parameters, main_for, ParamSpec
+from .ros_common import declare_parameters, main_for
 from .topics import publisher_qos, ROBOT_DESCRIPTION
 
-PARAMS = [ParamSpec('params_file', 'Shoulder parameters YAML; empty: the installed default '
-                    '(share/pma_description/config/shoulder.yaml)', read_only=True)]
+SCHEMA = load_schema('pma_ros', 'description_publisher')
 
 
 class DescriptionPublisher(Node):
     def __init__(self, **kwargs):
         super().__init__('description_publisher', **kwargs)
-        declare_parameters(self, PARAMS, 'pma_ros', 'description_publisher.yaml')
+        declare_parameters(self, SCHEMA)
         path = self.get_parameter('params_file').value or None
         self.model = ShoulderModel.load(path)
         self.pub = self.create_publisher(String, ROBOT_DESCRIPTION,

@@ -1,10 +1,9 @@
 """
 The thin ROS shell every node of the workspace shares (this module imports rclpy).
 
-- Parameters: each node lists ParamSpec (pma_description.param_spec: name, description, range
-  or choices) in code; the default values live in its package's `config/<file>.yaml` (one
-  `<node_name>: ros__parameters:` section), read at declaration whatever name or namespace the
-  node runs under, so the YAML is the one place defaults are written.
+- Parameters: each node's schema (pma_description.param_schema: `<package>/<node>_parameters.yaml`,
+  generate_parameter_library's model) holds every parameter's type, default, description and
+  validation; the node declares them from it whatever name or namespace it runs under.
 - Named arrays: every array on a topic carries its element order as names. Joint quantities and
   muscle quantities travel as sensor_msgs/JointState: `name` holds joint names (scapula_x ...) or
   muscle names (pma_1 ... pma_10). For muscles, `effort` holds the pressure (Pa; pressure is the
@@ -21,9 +20,8 @@ from typing import Iterable, List, Optional, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
-from pma_description.nested import flatten
+from pma_description.param_schema import Schema
 from pma_description.param_spec import check_param, ParamSpec
-from pma_description.paths import package_file
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -34,7 +32,6 @@ import rclpy
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-import yaml
 
 # ---------------------------------------------------------------------------------------- QoS
 #: Joint states, IMU, pressures, commands: reliable so lockstep never loses a step.
@@ -96,65 +93,25 @@ def state_pub_qos(best_effort: bool) -> QoSProfile:
 
 
 # ---------------------------------------------------------------------------------- parameters
-def config_path(package: str, filename: str) -> str:
+def declare_parameters(node, schema: Schema,
+                       specs: Optional[Iterable[ParamSpec]] = None) -> List[str]:
     """
-    Return the path of a config file: the installed one, else the source tree's.
+    Declare every parameter of a node's schema with its description, range and default.
 
-    The installed one: share/<package>/config/<filename>.
-    """
-    path = package_file(package, 'config', filename)
-    if not os.path.isfile(path):
-        raise FileNotFoundError(f'config file {filename!r} of package {package!r} not found: '
-                                f'{path}')
-    return path
-
-
-def load_defaults(package: str, filename: str, section: Optional[str] = None) -> dict:
-    """
-    Return the `ros__parameters` of a package's defaults file (config/<node>.yaml).
-
-    The file holds one section; its key (the node's default name, or `/**`) only says whom the
-    file is for, so that it also works as a --params-file. The defaults never depend on the
-    name a node runs under: `ros2 run ... --ros-args -r __node:=left -r __ns:=/left` declares
-    the same ones. `section` picks one section of a file that holds several.
-    """
-    path = config_path(package, filename)
-    with open(path, encoding='utf-8') as f:
-        data = yaml.safe_load(f) or {}
-    sections = list(data) if isinstance(data, dict) else []
-    if section is None:
-        if len(sections) != 1:
-            raise KeyError(f"{path}: a defaults file holds exactly one "
-                           f"'<node>: ros__parameters' section, found {sections}")
-        section = sections[0]
-    params = ((data.get(section) if sections else None) or {}).get('ros__parameters')
-    if params is None:
-        raise KeyError(f"{path}: no '{section}: ros__parameters' section")
-    return params
-
-
-def declare_parameters(node, specs: Iterable[ParamSpec], package: str, filename: str,
-                       section: Optional[str] = None) -> List[str]:
-    """
-    Declare every spec with its description and range, default from the config YAML.
-
-    The defaults are the file's whatever the node's name and namespace (load_defaults); a
-    --params-file or launch file section for the node's actual name overrides them as usual.
-    A spec without a default in the YAML, or a YAML key without a spec, is an error naming it.
+    The defaults are the schema's whatever the node's name and namespace; a --params-file or
+    launch file section for the node's actual name overrides them as usual. `specs` replaces
+    some of the schema's contracts by name (sizes known only at run time: the model's muscles).
     Returns the overrides given for this node that name no parameter of it (a typo, a
     parameter that no longer exists), which ROS would ignore silently: they are logged.
     """
-    specs = list(specs)
-    defaults = load_defaults(package, filename, section)
-    flat = flatten(defaults)
-    names = {s.name for s in specs}
-    unknown = sorted(set(flat) - names)
-    if unknown:
-        raise KeyError(f"{package}/config/{filename}: unknown parameter '{unknown[0]}'")
-    for spec in specs:
-        if spec.name not in flat:
-            raise KeyError(f"{package}/config/{filename}: no default for '{spec.name}'")
-        value = flat[spec.name]
+    by_name = {s.name: s for s in schema.specs()}
+    for spec in specs or ():
+        if spec.name not in by_name:
+            raise KeyError(f"{schema.node}: no parameter '{spec.name}' in {schema.source}")
+        by_name[spec.name] = spec
+    defaults = schema.defaults()
+    for spec in by_name.values():
+        value = defaults[spec.name]
         desc = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
         if spec.choices:
             desc.additional_constraints = 'one of: ' + ', '.join(spec.choices)
@@ -176,6 +133,11 @@ def declare_parameters(node, specs: Iterable[ParamSpec], package: str, filename:
             f"ignored, not parameters of this node: {', '.join(stray)} (a typo, or a parameter "
             'that no longer exists?)')
     return stray
+
+
+def parameter_values(node, schema: Schema) -> dict:
+    """Return the node's current value of every parameter of its schema (flat names)."""
+    return {p.name: node.get_parameter(p.name).value for p in schema.parameters}
 
 
 def make_param_validator(specs: Iterable[ParamSpec]):

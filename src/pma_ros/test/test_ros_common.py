@@ -1,47 +1,79 @@
 """
-ros_common's parameter contract without a node.
+ros_common's parameter contract.
 
-The defaults file's section whatever the node's name, and refusals of array values that say
-what the array needs.
+A schema declared on a node whatever its name, and refusals of array values that say what the
+array needs.
 """
 
 from array import array
 
 from pma_description import JOINT_NAMES
+from pma_description.param_schema import parse_schema
 import pytest
 
 pytest.importorskip('rclpy')
 
 # after the skip: ros_common imports rclpy (I100: ament's import order sees one block)
 from pma_ros import ros_common  # noqa: E402, I100
-from pma_ros.ros_common import check_param, load_defaults, ParamSpec  # noqa: E402, I100
+from pma_ros.ros_common import check_param, ParamSpec  # noqa: E402, I100
+from rclpy.parameter import Parameter  # noqa: E402, I100
+import yaml  # noqa: E402, I100
 
 KP = ParamSpec('kp', 'gain', range=(0.0, 10.0), elements=tuple(JOINT_NAMES), element='joint')
 
 
+SCHEMA = """
+node:
+  gain:
+    type: double
+    default_value: 2.0
+    description: A gain
+    validation:
+      bounds<>: [0.0, 10.0]
+  scale:
+    type: double_array
+    default_value: [1.0, 1.0]
+    description: Per muscle
+    per_element: muscle
+  rate:
+    type: int
+    default_value: 5
+    description: A rate
+    read_only: true
+    validation:
+      bounds<>: [1, 100]
+"""
+
+
 @pytest.fixture
-def defaults_file(tmp_path, monkeypatch):
-    def write(text):
-        path = tmp_path / 'node.yaml'
-        path.write_text(text)
-        monkeypatch.setattr(ros_common, 'config_path', lambda package, filename: str(path))
-        return str(path)
-    return write
+def node():
+    import rclpy
+    rclpy.init()
+    from rclpy.node import Node
+    n = Node('renamed', parameter_overrides=[Parameter('gain', value=3.0),
+                                             Parameter('gian', value=1.0)])
+    yield n
+    n.destroy_node()
+    rclpy.shutdown()
 
 
-@pytest.mark.parametrize('key', ['controller', '/**'])
-def test_the_defaults_file_section_is_read_whatever_its_key(defaults_file, key):
-    defaults_file(f'{key}:\n  ros__parameters:\n    a: 1\n')
-    assert load_defaults('pkg', 'node.yaml') == {'a': 1}
-
-
-def test_a_defaults_file_of_several_sections_is_named(defaults_file):
-    path = defaults_file('a:\n  ros__parameters: {x: 1}\nb:\n  ros__parameters: {x: 2}\n')
-    with pytest.raises(KeyError, match=r"exactly one .* found \['a', 'b'\]"):
-        load_defaults('pkg', 'node.yaml')
-    assert load_defaults('pkg', 'node.yaml', section='b') == {'x': 2}
-    with pytest.raises(KeyError, match=f"{path}: no 'c: ros__parameters' section"):
-        load_defaults('pkg', 'node.yaml', section='c')
+def test_a_schema_is_declared_with_its_defaults_ranges_and_run_time_sizes(node):
+    schema = parse_schema(yaml.safe_load(SCHEMA), 'pkg', 'pkg/node_parameters.yaml')
+    sized = schema.spec('scale').with_elements(['pma_1', 'pma_2'])
+    stray = ros_common.declare_parameters(node, schema, [sized])
+    assert stray == ['gian']                               # logged, not silently dropped
+    assert node.get_parameter('gain').value == 3.0         # the override, under any node name
+    assert node.get_parameter('rate').value == 5
+    assert ros_common.parameter_values(node, schema) == {'gain': 3.0, 'scale': [1.0, 1.0],
+                                                         'rate': 5}
+    desc = node.describe_parameter('gain')
+    assert desc.description == 'A gain'
+    assert desc.floating_point_range[0].to_value == 10.0
+    assert node.describe_parameter('rate').read_only
+    assert 'one per muscle in the order pma_1, pma_2' in \
+        node.describe_parameter('scale').additional_constraints
+    with pytest.raises(KeyError, match="no parameter 'other'"):
+        ros_common.declare_parameters(node, schema, [ParamSpec('other', 'x')])
 
 
 @pytest.mark.parametrize('value', [[1.0, 2.0], array('d', [1.0, 2.0]), (1.0, 2.0)])

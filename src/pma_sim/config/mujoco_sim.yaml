@@ -1,18 +1,38 @@
-# Defaults of the mujoco_sim node (the only place they are written; descriptions and ranges are
-# in pma_sim/sim_node.py SPECS).
+# Defaults of the `mujoco_sim` node (pma_sim).
+# Generated from pma_sim/mujoco_sim_parameters.yaml by
+# `python3 -m pma_description.param_schema --write`: edit the schema, not this file.
+# A parameters file: copy it to override any of them (--params-file).
 mujoco_sim:
   ros__parameters:
-    plant_file: ""                 # "" = pma_sim/config/plant_rig.yaml (the rig-like plant)
-    params_file: ""                # "" = pma_description/config/shoulder.yaml
+    # Plant YAML (how the rig differs from the nominal model); empty =
+    # pma_sim/config/plant_rig.yaml (valve lag and delay, friction, joint stops;
+    # pma_sim/config/plant_nominal.yaml is the controller's model itself)
+    plant_file: ''
+    # Shoulder parameters YAML; empty = pma_description's config/shoulder.yaml
+    params_file: ''
+    # Physics step rate (Hz)
     physics_rate_hz: 1000.0
-    clock_mode: realtime           # realtime | lockstep
-    control_period_s: 0.002        # lockstep: simulated time per pressure command
-    lockstep_wait_subscribers: 1   # joint_states subscribers to wait for before t = 0
-    lockstep_resend_s: 1.0         # wall s without a command before the state is sent again
-    max_sim_time_s: 0.0            # 0 = run forever; else exit 0 at this simulated time
-    initial_pressure_pa: -1.0      # -1 = each muscle's pretension_n pressure at the home pose
+    # realtime: step on the wall clock; lockstep: one control period per pressure command
+    clock_mode: realtime
+    # Lockstep: simulated time per command (s), a whole number of physics steps
+    control_period_s: 0.002
+    # Lockstep: joint_states subscribers to wait for before t = 0
+    lockstep_wait_subscribers: 1
+    # Lockstep: publish the last state again after this long without a command (wall s)
+    lockstep_resend_s: 1.0
+    # Stop at this simulated time and exit 0; 0 = run forever
+    max_sim_time_s: 0.0
+    # Valve pressure at start in every muscle (Pa); -1 = the pressure of each muscle's pretension_n
+    # at the home pose
+    initial_pressure_pa: -1.0
+    # Best-effort QoS on the state and command topics
     best_effort_qos: false
+    # Publish pma/markers (muscles coloured by pressure)
     publish_markers: true
-    marker_rate_hz: 20.0           # in simulated time
+    # pma/markers rate in simulated time (Hz)
+    marker_rate_hz: 20.0
+    # /diagnostics rate (wall Hz)
     diagnostics_rate_hz: 1.0
-    max_catch_up_s: 0.1            # realtime: most simulated time run at once after a stall
+    # Realtime: most simulated time run at once after a stall; beyond it the lost time is dropped
+    # and counted
+    max_catch_up_s: 0.1

@@ -24,6 +24,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Point, PointStamped
 import numpy as np
 from pma_description import JOINT_NAMES, load_params, ParameterError
+from pma_description.param_schema import load_schema
 from pma_ros.ros_common import (
     declare_parameters,
     diagnostic,
@@ -33,7 +34,6 @@ from pma_ros.ros_common import (
     MessageError,
     MessageFault,
     named_values,
-    ParamSpec,
     ThrottledLogger,
 )
 from pma_ros.topics import (
@@ -68,37 +68,7 @@ POLL_PERIOD_S = 0.02       # lockstep: graph checks and resends
 LOCKSTEP_SETTLE_S = 0.5    # lockstep: the graph stays ready this long before t = 0, so that a
 #                            recorder's other topics match too, even on a loaded machine
 
-SPECS = [
-    ParamSpec('plant_file', 'Plant YAML (how the rig differs from the nominal model); '
-              'empty = pma_sim/config/plant_rig.yaml (valve lag and delay, friction, joint '
-              "stops; pma_sim/config/plant_nominal.yaml is the controller's model itself)",
-              read_only=True),
-    ParamSpec('params_file', "Shoulder parameters YAML; empty = pma_description's "
-              'config/shoulder.yaml', read_only=True),
-    ParamSpec('physics_rate_hz', 'Physics step rate (Hz)', (100.0, 10000.0), read_only=True),
-    ParamSpec('clock_mode', 'realtime: step on the wall clock; lockstep: one control period '
-              'per pressure command', choices=('realtime', 'lockstep'), read_only=True),
-    ParamSpec('control_period_s', 'Lockstep: simulated time per command (s), a whole number '
-              'of physics steps', (1e-4, 1.0), read_only=True),
-    ParamSpec('lockstep_wait_subscribers', 'Lockstep: joint_states subscribers to wait for '
-              'before t = 0', (0, 100), read_only=True),
-    ParamSpec('lockstep_resend_s', 'Lockstep: publish the last state again after this long '
-              'without a command (wall s)', (0.01, 60.0), read_only=True),
-    ParamSpec('max_sim_time_s', 'Stop at this simulated time and exit 0; 0 = run forever',
-              (0.0, 1e6), read_only=True),
-    ParamSpec('initial_pressure_pa', 'Valve pressure at start in every muscle (Pa); -1 = the '
-              "pressure of each muscle's pretension_n at the home pose", (-1.0, 8e5),
-              read_only=True),
-    ParamSpec('best_effort_qos', 'Best-effort QoS on the state and command topics',
-              read_only=True),
-    ParamSpec('publish_markers', 'Publish pma/markers (muscles coloured by pressure)'),
-    ParamSpec('marker_rate_hz', 'pma/markers rate in simulated time (Hz)', (0.1, 100.0),
-              read_only=True),
-    ParamSpec('diagnostics_rate_hz', '/diagnostics rate (wall Hz)', (0.1, 100.0),
-              read_only=True),
-    ParamSpec('max_catch_up_s', 'Realtime: most simulated time run at once after a stall; '
-              'beyond it the lost time is dropped and counted', (0.001, 10.0), read_only=True),
-]
+SCHEMA = load_schema('pma_sim', NODE_NAME)
 
 # MessageError fault -> diagnostics counter
 _REJECT_KINDS = {MessageFault.NON_FINITE: 'rejected_non_finite',
@@ -119,8 +89,8 @@ def _ns(stamp) -> int:
 class MujocoSim(Node):
     def __init__(self):
         super().__init__(NODE_NAME)
-        declare_parameters(self, SPECS, 'pma_sim', 'mujoco_sim.yaml')
-        self.add_on_set_parameters_callback(make_param_validator(SPECS))
+        declare_parameters(self, SCHEMA)
+        self.add_on_set_parameters_callback(make_param_validator(SCHEMA.specs()))
         get = lambda name: self.get_parameter(name).value  # noqa: E731
         self.exit_code = 0
         self.done = False
