@@ -62,12 +62,13 @@ class RigCalibration:
 
 
 def calibrate_series(model, q, qd, p, dt: float, commands=None, per_axis: bool = False,
-                     velocity_rad_s: Optional[float] = None) -> RigCalibration:
+                     velocity_rad_s: Optional[float] = None,
+                     per_muscle: bool = False) -> RigCalibration:
     """Fit a rig calibration to uniform series (q, qd, measured pressures p, commands or None)."""
     from pma_control.calibration import fit_calibration
     from pma_control.valve_identification import fit_valves, ValveIdentificationError
     dynamics = fit_calibration(model, q, qd, p, dt, velocity_rad_s=velocity_rad_s,
-                               per_axis=per_axis)
+                               per_axis=per_axis, per_muscle=per_muscle)
     if commands is None:
         return RigCalibration(dynamics, None, f'no {COMMAND_TOPIC} recorded')
     try:
@@ -238,10 +239,11 @@ def load_calibration_params(path: str, n_muscles: Optional[int] = None) -> Dict[
 
 
 def calibrate_bag(bag_dir: str, model: ShoulderModel, per_axis: bool = False,
-                  velocity_rad_s: Optional[float] = None) -> RigCalibration:
+                  velocity_rad_s: Optional[float] = None,
+                  per_muscle: bool = False) -> RigCalibration:
     q, qd, p, dt, commands = read_calibration_series(bag_dir, list(model.joint_names),
                                                      list(model.muscle_names))
-    return calibrate_series(model, q, qd, p, dt, commands, per_axis, velocity_rad_s)
+    return calibrate_series(model, q, qd, p, dt, commands, per_axis, velocity_rad_s, per_muscle)
 
 
 def format_calibration(cal, joint_names) -> str:
@@ -255,6 +257,10 @@ def format_calibration(cal, joint_names) -> str:
              'RMS torque residual (N m): ' + ', '.join(
                  f'{n} {a:.4f} (uncalibrated {b:.4f})' for n, a, b in zip(
                      joint_names, s['rms_residual_nm'], s['rms_uncalibrated_nm']))]
+    if s.get('muscle_force_scale_std') is not None:
+        lines.insert(1, 'muscle force scale per muscle (standard error): ' + ', '.join(
+            f'{k:.3f} ({e:.3f})' for k, e in zip(s['muscle_force_scale'],
+                                                s['muscle_force_scale_std'])))
     lines.append(format_valves(s['valves']))
     return '\n'.join(lines)
 
@@ -286,12 +292,17 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument('--velocity-rad-s', type=float, default=None,
                    help='smoothing velocity of the Coulomb friction model (rad/s); default: '
                         'fitted (the least residual on a log grid from 0.002 to 0.064)')
+    p.add_argument('--per-muscle', action='store_true',
+                   help='one force scale per muscle, each with its standard error (the run must '
+                        'vary the co-contraction; refused, naming the muscles, if it cannot '
+                        'tell them apart); default: one per hinge')
     p.add_argument('--params-file', default='', help='shoulder parameters YAML')
     args = p.parse_args(argv)
     from pma_control.calibration import CalibrationError
     try:
         model = ShoulderModel.load(args.params_file or None)
-        cal = calibrate_bag(args.bag, model, args.per_axis, args.velocity_rad_s)
+        cal = calibrate_bag(args.bag, model, args.per_axis, args.velocity_rad_s,
+                            args.per_muscle)
         write_calibration(args.out, cal, os.path.basename(os.path.normpath(args.bag)))
     except (CalibrationInputError, CalibrationError, OSError) as exc:
         print(f'pma-calibrate: error: {exc}', file=sys.stderr)

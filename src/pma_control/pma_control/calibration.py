@@ -36,6 +36,8 @@ from .friction import friction_regressor, JointFriction
 from .muscles import MuscleEvaluator
 
 MIN_SAMPLES = 200
+#: the pressures' smoothing window (s): the excitation's motion is below 1 Hz
+PRESSURE_WINDOW_S = 0.1
 
 
 class CalibrationError(ValueError):
@@ -44,15 +46,22 @@ class CalibrationError(ValueError):
 
 @dataclass
 class Calibration:
-    force_scale: np.ndarray          # (2,) per hinge: the rig's muscle force / the law's
+    force_scale: np.ndarray          # (2,) per hinge (per_muscle: their force-weighted mean)
     friction: JointFriction          # per body axis, in the model's units (see above)
     offsets_nm: np.ndarray           # (6,) constant torque the fit needed besides (N m)
     rms_residual_nm: np.ndarray      # (6,) per joint, after the fit
     rms_uncalibrated_nm: np.ndarray  # (6,) per joint, with k = 1, no friction, no offset
     samples: int
     muscle_hinge: np.ndarray         # (n_muscles,) hinge index of each muscle
+    # per_muscle: one scale per muscle and its standard error (None: one per hinge)
+    muscle_scale: Optional[np.ndarray] = None
+    muscle_scale_std: Optional[np.ndarray] = None
+    # each scale's variance inflation: how much the run confuses it with the other unknowns
+    muscle_scale_inflation: Optional[np.ndarray] = None
 
     def muscle_force_scale(self) -> List[float]:
+        if self.muscle_scale is not None:
+            return [float(k) for k in self.muscle_scale]
         return [float(self.force_scale[h]) for h in self.muscle_hinge]
 
     def controller_params(self) -> Dict[str, object]:
@@ -67,7 +76,11 @@ class Calibration:
                 'offsets_nm': self.offsets_nm.tolist(),
                 'rms_residual_nm': self.rms_residual_nm.tolist(),
                 'rms_uncalibrated_nm': self.rms_uncalibrated_nm.tolist(),
-                'samples': int(self.samples)}
+                'samples': int(self.samples),
+                'muscle_force_scale_std': (None if self.muscle_scale_std is None
+                                           else self.muscle_scale_std.tolist()),
+                'muscle_force_scale_inflation': (None if self.muscle_scale_inflation is None
+                                                 else self.muscle_scale_inflation.tolist())}
 
 
 def savgol_derivative(x: np.ndarray, dt: float, window_s: float) -> np.ndarray:
@@ -79,6 +92,20 @@ def savgol_derivative(x: np.ndarray, dt: float, window_s: float) -> np.ndarray:
     return savgol_filter(x, n, 2, deriv=1, delta=dt, axis=0)
 
 
+def savgol_smooth(x: np.ndarray, dt: float, window_s: float) -> np.ndarray:
+    """
+    Return the rows of x (N, m) smoothed by a quadratic fitted over window_s.
+
+    The pressures are regressors of the fit: their sensors' noise, left in, biases every scale
+    low (errors in variables: 500 Pa of white noise cost the light humerus 21 %).
+    """
+    from scipy.signal import savgol_filter
+    n = max(5, int(round(window_s / dt)) | 1)
+    if x.shape[0] < n:
+        raise CalibrationError(f'{x.shape[0]} samples: fewer than one smoothing window ({n})')
+    return savgol_filter(x, n, 2, axis=0)
+
+
 #: the smoothing velocities of the Coulomb term tried when none is given (rad/s, log-spaced)
 VELOCITY_GRID_RAD_S = tuple(float(v) for v in 0.002 * np.sqrt(2.0) ** np.arange(11))
 #: a joint whose 90th percentile of |qd| stays below this did not move enough to fit (rad/s)
@@ -87,7 +114,8 @@ MOVING_RAD_S = 0.05
 
 def fit_calibration(model, q, qd, pressures, dt: float, velocity_rad_s: Optional[float] = None,
                     per_axis: bool = False, window_s: float = 0.05,
-                    trim_s: float = 0.1) -> Calibration:
+                    trim_s: float = 0.1, per_muscle: bool = False,
+                    max_scale_std: float = 0.05) -> Calibration:
     """
     Fit the calibration to samples q, qd (N, 6) and measured pressures (N, n_muscles) (Pa).
 
@@ -100,6 +128,15 @@ def fit_calibration(model, q, qd, pressures, dt: float, velocity_rad_s: Optional
     moment per ball joint, the same about its three body axes (one bearing; the excitation then
     need not twist the x joints, which an uncalibrated controller moves poorly); True: one per
     body axis (a run that moves all six).
+
+    per_muscle: one force scale per muscle instead of one per hinge, each with its standard
+    error and variance inflation. The muscles of a hinge are told apart only where their forces
+    vary independently of the torque, e.g. by co-contraction in the allocation's null space; a
+    muscle whose scale's standard error exceeds max_scale_std (relative) is a CalibrationError
+    naming it. The standard error does not hold the bias where the muscles co-vary: on a
+    synthetic run with 500 Pa of sensor noise and no co-contraction the humerus scales were off
+    by 3-8 % at 0.6-1.5 % standard error (inflation 5000-30000), with 20 N of co-contraction by
+    1.5 % (inflation 2000-3500; test_calibration.py).
     """
     q, qd, p = (np.asarray(a, dtype=float) for a in (q, qd, pressures))
     n_m = model.n_muscles
@@ -115,6 +152,7 @@ def fit_calibration(model, q, qd, pressures, dt: float, velocity_rad_s: Optional
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(p))):
         raise CalibrationError('the samples hold NaN or inf values')
     qdd = savgol_derivative(qd, dt, window_s)
+    p = savgol_smooth(p, dt, PRESSURE_WINDOW_S)
     trim = max(int(round(trim_s / dt)), 0)          # the filter's edges
     keep = slice(trim, q.shape[0] - trim)
     q, qd, qdd, p = q[keep], qd[keep], qdd[keep], p[keep]
@@ -130,44 +168,117 @@ def fit_calibration(model, q, qd, pressures, dt: float, velocity_rad_s: Optional
     pm, pd = model.pinocchio
     need = np.array([pinocchio.rnea(pm, pd, a, b, c) for a, b, c in zip(q, qd, qdd)])
     muscles = MuscleEvaluator(model)
-    muscle_torque = np.empty_like(need)
+    # each muscle's torque at the measured pressure, (N, 6, n_muscles)
+    per_muscle_torque = np.empty((q.shape[0], 6, n_m))
     for i in range(q.shape[0]):
         state = muscles.evaluate(q[i])
-        muscle_torque[i] = state.torque_map @ (p[i] * state.shape)
-    velocities = VELOCITY_GRID_RAD_S if velocity_rad_s is None else (float(velocity_rad_s),)
-    fits = [_fit(need, muscle_torque, friction_regressor(q, qd, v0), per_axis) + (v0,)
-            for v0 in velocities]
-    force_scale, coulomb, viscous, offsets, residual, v0 = min(
-        fits, key=lambda f: float(np.sum(f[4] ** 2)))
+        per_muscle_torque[i] = state.torque_map * (p[i] * state.shape)
+    muscle_torque = per_muscle_torque.sum(axis=2)
     hinge = np.zeros(n_m, dtype=int)
     hinge[model.hinge_slices[1]] = 1
+    velocities = VELOCITY_GRID_RAD_S if velocity_rad_s is None else (float(velocity_rad_s),)
+    columns = per_muscle_torque if per_muscle else None
+    fits = [_fit(need, muscle_torque, friction_regressor(q, qd, v0), per_axis,
+                 columns, model.hinge_slices) + (v0,) for v0 in velocities]
+    force_scale, coulomb, viscous, offsets, residual, scales, std, vif, v0 = min(
+        fits, key=lambda f: float(np.sum(f[4] ** 2)))
+    if per_muscle:
+        loose = [f'{model.muscle_names[i]} ({std[i] / scales[i]:.0%})' for i in range(n_m)
+                 if not std[i] <= max_scale_std * scales[i]]
+        if loose:
+            raise CalibrationError(
+                f'the run cannot tell the muscles of a hinge apart: force scales of '
+                f"{', '.join(loose)} uncertain beyond {max_scale_std:.0%} (standard error): "
+                "record an excitation that varies the co-contraction (the allocation's null "
+                'space), or fit one scale per hinge')
+        mean_p = np.mean(p, axis=0)              # the muscles' weights in the hinge's scale
+        force_scale = np.array([np.average(scales[s], weights=mean_p[s])
+                                for s in model.hinge_slices])
     return Calibration(
         force_scale=force_scale, friction=JointFriction(coulomb, viscous, v0),
         offsets_nm=offsets, rms_residual_nm=np.sqrt(np.mean(residual ** 2, axis=0)),
         rms_uncalibrated_nm=np.sqrt(np.mean((muscle_torque - need) ** 2, axis=0)),
-        samples=int(q.shape[0]), muscle_hinge=hinge)
+        samples=int(q.shape[0]), muscle_hinge=hinge,
+        muscle_scale=scales if per_muscle else None,
+        muscle_scale_std=std if per_muscle else None,
+        muscle_scale_inflation=vif if per_muscle else None)
 
 
-def _fit(need, muscle_torque, y, per_axis: bool):
-    """Bounded least squares per hinge: (force scale (2,), c (6,), b (6,), o (6,), residual)."""
+def _fit(need, muscle_torque, y, per_axis: bool, columns=None, hinge_slices=None):
+    """
+    Bounded least squares per hinge.
+
+    Returns force scale per hinge (2,), c (6,), b (6,), o (6,), the residual, and with
+    `columns` (each muscle's torque, (N, 6, n_muscles)) one scale per muscle and its standard
+    error (else None, None).
+    """
     from scipy.optimize import lsq_linear
     force_scale, coulomb, viscous = np.ones(2), np.zeros(6), np.zeros(6)
     offsets, residual = np.zeros(6), np.zeros_like(need)
     n = need.shape[0]
+    scales = std = vif = None
+    if columns is not None:
+        scales, std = np.ones(columns.shape[2]), np.full(columns.shape[2], np.inf)
+        vif = np.full(columns.shape[2], np.inf)
     for h, rows in enumerate((slice(0, 3), slice(3, 6))):
         axes = np.arange(rows.start, rows.stop)
         yc, yb = y[:, rows][:, :, axes], y[:, rows][:, :, 6 + axes]       # (N, 3, 3) each
         if not per_axis:                # one Coulomb and one viscous moment per ball joint
             yc, yb = yc.sum(axis=2, keepdims=True), yb.sum(axis=2, keepdims=True)
         m = yc.shape[2]
-        # unknowns: k_h, c (m), b (m), o (3 joints)
-        a = np.concatenate([muscle_torque[:, rows, None], -yc, -yb,
-                            np.broadcast_to(np.eye(3), (n, 3, 3))], axis=2).reshape(-1, 4 + 2 * m)
+        # unknowns: k_h (or k of each of the hinge's muscles), c (m), b (m), o (3 joints)
+        k_cols = (muscle_torque[:, rows, None] if columns is None
+                  else columns[:, rows, hinge_slices[h]])
+        nk = k_cols.shape[2]
+        a = np.concatenate([k_cols, -yc, -yb, np.broadcast_to(np.eye(3), (n, 3, 3))],
+                           axis=2).reshape(-1, nk + 2 * m + 3)
         rhs = need[:, rows].reshape(-1)
-        lo = np.r_[1e-3, np.zeros(2 * m), np.full(3, -np.inf)]
+        lo = np.r_[np.full(nk, 1e-3), np.zeros(2 * m), np.full(3, -np.inf)]
         x = lsq_linear(a, rhs, bounds=(lo, np.full(lo.size, np.inf)), method='bvls').x
-        force_scale[h] = x[0]
-        coulomb[axes], viscous[axes] = x[1:1 + m], x[1 + m:1 + 2 * m]
-        offsets[axes] = x[1 + 2 * m:]
-        residual[:, rows] = (a @ x - rhs).reshape(-1, 3)
-    return force_scale, coulomb, viscous, offsets, residual
+        coulomb[axes], viscous[axes] = x[nk:nk + m], x[nk + m:nk + 2 * m]
+        offsets[axes] = x[nk + 2 * m:]
+        res = a @ x - rhs
+        residual[:, rows] = res.reshape(-1, 3)
+        if columns is None:
+            force_scale[h] = x[0]
+        else:
+            scales[hinge_slices[h]] = x[:nk]
+            std[hinge_slices[h]] = _standard_errors(a, res)[:nk]
+            vif[hinge_slices[h]] = _inflation(a)[:nk]
+    return force_scale, coulomb, viscous, offsets, residual, scales, std, vif
+
+
+def _inflation(a: np.ndarray) -> np.ndarray:
+    """
+    Return each unknown's variance inflation factor 1 / (1 - R^2) in the regressor a.
+
+    R^2: how well the other columns reproduce its column. 1: independent; large: the run
+    cannot tell that unknown from the others, whatever the noise.
+    """
+    norm = np.linalg.norm(a, axis=0)
+    x = a / np.where(norm > 0, norm, 1.0)
+    return np.diag(np.linalg.pinv(x.T @ x))
+
+
+def _standard_errors(a: np.ndarray, residual: np.ndarray, per_sample: int = 3) -> np.ndarray:
+    """
+    Return the least-squares standard errors of the unknowns: sqrt(diag(s^2 (A^T A)^-1)).
+
+    s^2 is the residual's variance. A run's residual is correlated in time (a 500 Hz record of
+    motion of a few Hz), so the variance is scaled by its correlation length in samples (the
+    first lag where its autocorrelation falls below 1/e, the largest of the joints'): with white
+    noise assumed the errors would be understated by about its root.
+    """
+    dof = max(a.shape[0] - a.shape[1], 1)
+    s2 = float(residual @ residual) / dof
+    length = 1
+    for r in residual.reshape(-1, per_sample).T:
+        r = r[:4000] - r[:4000].mean()
+        power = float(r @ r)
+        if power <= 0:
+            continue
+        rho = np.correlate(r, r, 'full')[r.size - 1:] / power
+        below = np.nonzero(rho < 1.0 / np.e)[0]
+        length = max(length, int(below[0]) if below.size else r.size)
+    cov = np.linalg.pinv(a.T @ a) * s2 * length
+    return np.sqrt(np.clip(np.diag(cov), 0.0, None))

@@ -100,3 +100,77 @@ def test_bad_runs_are_refused_with_the_reason(model):
         fit_calibration(model, q, qd, p, 0.0)
     with pytest.raises(CalibrationError, match='velocity_rad_s'):
         fit_calibration(model, q, qd, p, DT, velocity_rad_s=-1.0)
+
+
+# ------------------------------------------------------------------ one force scale per muscle
+#: per-muscle truth off any grid: the family's 0.81-0.99 spread
+MUSCLE_K = np.array([0.83, 0.95, 0.88, 0.91, 0.86, 0.97, 0.89, 0.84, 0.93, 0.9])
+
+
+def muscle_run(model, k, friction, offsets, cocontraction_n, noise_pa, seconds=8.0, seed=3):
+    """
+    Return a synthetic run of per-muscle scales k with co-contraction and sensor noise.
+
+    The allocation's tensions plus, per hinge, sines of cocontraction_n (N) along the null
+    space of its torque map (one frequency per direction): the same torque, other forces.
+    Pressures p = F / (k shape), read with white noise of noise_pa (Pa).
+    """
+    from scipy.linalg import null_space
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, seconds, DT)
+    q, qd, qdd = excitation(t)
+    pm, pd = model.pinocchio
+    muscles = MuscleEvaluator(model)
+    alloc = MuscleAllocator(model.hinge_slices, model.params.min_tension_n,
+                            np.full(model.n_muscles, model.params.pretension_n),
+                            muscles.evaluate(np.zeros(6)))
+    freqs = 0.37 * (1.0 + np.arange(model.n_muscles))
+    p = np.empty((t.size, model.n_muscles))
+    for i in range(t.size):
+        need = pinocchio.rnea(pm, pd, q[i], qd[i], qdd[i]) + friction.torque(q[i], qd[i]) \
+            - offsets
+        state = muscles.evaluate(q[i])
+        tensions = alloc.allocate(need, state).tensions.copy()
+        for h, sl in enumerate(model.hinge_slices):
+            null = null_space(state.torque_maps[h])
+            tensions[sl] += null @ (cocontraction_n
+                                    * np.sin(2 * np.pi * freqs[sl][:null.shape[1]] * t[i]))
+        p[i] = tensions / (k * state.shape) + noise_pa * rng.standard_normal(model.n_muscles)
+    return q, qd, p
+
+
+def test_co_contraction_tells_the_muscles_of_a_hinge_apart(model, truth):
+    """
+    Check each muscle's scale is fitted within 2.5 % from a noisy run with co-contraction.
+
+    Without it, the same noise leaves the humerus muscles off by several percent and their
+    inflation (confusion with the other unknowns) is several times larger.
+    """
+    _, friction, offsets = truth
+    q, qd, p = muscle_run(model, MUSCLE_K, friction, offsets, 20.0, 500.0)
+    cal = fit_calibration(model, q, qd, p, DT, per_muscle=True)
+    np.testing.assert_allclose(cal.muscle_scale, MUSCLE_K, rtol=0.025)
+    assert np.all(cal.muscle_scale_std < 0.01 * cal.muscle_scale)
+    assert cal.controller_params()['muscle_force_scale'] == pytest.approx(cal.muscle_scale)
+    summary = cal.summary()
+    assert len(summary['muscle_force_scale_std']) == model.n_muscles
+    q, qd, p = muscle_run(model, MUSCLE_K, friction, offsets, 0.0, 500.0)
+    plain = fit_calibration(model, q, qd, p, DT, per_muscle=True, max_scale_std=1.0)
+    humerus = model.hinge_slices[1]
+    worst = np.max(np.abs(plain.muscle_scale[humerus] / MUSCLE_K[humerus] - 1))
+    assert worst > 2 * np.max(np.abs(cal.muscle_scale[humerus] / MUSCLE_K[humerus] - 1))
+    # measured: median inflation 11300 without, 2600 with co-contraction
+    assert np.median(plain.muscle_scale_inflation[humerus]) > \
+        2 * np.median(cal.muscle_scale_inflation[humerus])
+    with pytest.raises(CalibrationError, match=r'cannot tell the muscles of a hinge apart: '
+                                               r'force scales of pma_\d+ \('):
+        fit_calibration(model, q, qd, p, DT, per_muscle=True, max_scale_std=0.005)
+
+
+def test_sensor_noise_does_not_bias_the_hinge_scales(model, truth):
+    """Check 500 Pa of pressure noise leaves the per-hinge scales within 2 % (smoothed)."""
+    k, friction, offsets = truth
+    q, qd, p = synthetic_run(model, k, friction, offsets)
+    rng = np.random.default_rng(5)
+    cal = fit_calibration(model, q, qd, p + 500.0 * rng.standard_normal(p.shape), DT)
+    np.testing.assert_allclose(cal.force_scale, k, rtol=0.02)
