@@ -1,4 +1,5 @@
-# The nominal plant: exactly pma_description's model (shoulder.yaml), ideal valves and sensors.
+# The nominal plant: exactly pma_description's model (shoulder.yaml), ideal valves and sensors,
+# and the ball joints' stops (a real shoulder cannot turn 180 deg).
 # Every key of a plant file is optional; an absent key takes the nominal value listed here
 # (contracts and parsing: pma_sim/plant_file.py SCHEMA). Unknown keys are an error.
 # Orders: muscles pma_1 .. pma_10; joint axes scapula x, y, z, humerus x, y, z (ball-joint body
@@ -54,7 +55,7 @@
 #       extra breakaway friction at low speed (N m; one or per axis)
 #   joint_stribeck_velocity_rad_s: 0.1   [number in [0.0001, 10]]
 #       Stribeck velocity: the breakaway part decays as exp(-(w / this)^2) (rad/s)
-#   joint_stop_rad: 0.0   [number in [0, 3]]
+#   joint_stop_rad: 0.4   [number in [0, 3]]
 #       mechanical stop of each ball joint's rotation angle (rad); 0 = none
 #   imu_rate_hz: 500.0   [number in (0, 10000]]
 #       sample rate (Hz)

@@ -18,6 +18,5 @@ joint_viscous_friction: 0.05
 # Mechanical stops at 0.4 rad (23 deg) of each ball joint's total rotation: clear of the 12 deg
 # joint box (its corners need 0.37 rad) and of the planner's references (the default GA circle
 # reaches 0.28 rad on the scapula hinge, the joint sines 0.25), so they only ever catch an arm
-# that has left its task. (The PlantConfig default stays 0 = no stop: the nominal plant is the
-# controller's model itself.)
+# that has left its task. (The nominal plant has the same stops.)
 joint_stop_rad: 0.4

@@ -143,7 +143,8 @@ SCHEMA = {k.name: k for k in (
         'per axis)', 0.0, 10.0, shape=(N_AXES,), also=((),)),
     Key('joint_stribeck_velocity_rad_s', 0.1, 'Stribeck velocity: the breakaway part decays '
         'as exp(-(w / this)^2) (rad/s)', 1e-4, 10.0),
-    Key('joint_stop_rad', 0.0, "mechanical stop of each ball joint's rotation angle (rad); "
+    # a real ball joint has its stops: 0.4 rad clears the 12 deg joint box (plant_rig.yaml)
+    Key('joint_stop_rad', 0.4, "mechanical stop of each ball joint's rotation angle (rad); "
         '0 = none', 0.0, 3.0),
     # IMUs
     Key('imu_rate_hz', 500.0, 'sample rate (Hz)', 0.0, 10000.0, '(]'),

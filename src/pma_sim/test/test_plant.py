@@ -148,18 +148,19 @@ def coast(plant, steps, friction_power):
 
 def test_viscous_friction_dissipates_b_w_squared(params):
     b = 0.05
-    plant = Plant(zero_gravity(params), PlantConfig(joint_viscous_friction=b), 1000.0, 0.0)
+    plant = Plant(zero_gravity(params), PlantConfig(joint_viscous_friction=b, joint_stop_rad=0.0),
+                  1000.0, 0.0)
     ke0, lost, work = coast(plant, 200, lambda w: b * w @ w)
     assert lost > 0.1 * ke0                               # it does slow down noticeably
     assert lost == pytest.approx(work, rel=0.02)
-    free = Plant(zero_gravity(params), PlantConfig(), 1000.0, 0.0)
+    free = Plant(zero_gravity(params), PlantConfig(joint_stop_rad=0.0), 1000.0, 0.0)
     ke0, lost, _ = coast(free, 200, lambda w: 0.0)
     assert abs(lost) < 0.01 * ke0                         # no friction: energy is kept
 
 
 def test_coulomb_friction_dissipates_c_abs_w_while_sliding(params):
     c = 0.02
-    cfg = PlantConfig(joint_coulomb_friction=c)
+    cfg = PlantConfig(joint_coulomb_friction=c, joint_stop_rad=0.0)   # a free coast
     v0 = cfg.joint_coulomb_velocity_rad_s
     plant = Plant(zero_gravity(params), cfg, 1000.0, 0.0)
     ke0, lost, work = coast(plant, 200, lambda w: c * np.sum(w * np.tanh(w / v0)))
@@ -216,4 +217,19 @@ def test_joint_stop_bounds_each_ball_rotation(params):
         w1, w2 = abs(plant.data.qpos[0]), abs(plant.data.qpos[4])
         worst = max(worst, 2 * np.arccos(min(1.0, w1)), 2 * np.arccos(min(1.0, w2)))
     assert stop * 0.9 < worst < stop + 0.03          # reached and held (a stiff soft limit)
+    assert plant.instabilities == 0
+
+
+def test_the_nominal_plant_has_the_ball_joints_stops(params):
+    """Check a nominal plant driven at full pressure stops at 0.4 rad, not at 180 deg."""
+    config = PlantConfig()
+    assert config.joint_stop_rad == 0.4
+    plant = Plant(params, config, 1000.0, initial_pressure_pa=8e5)
+    pressures = np.r_[8e5, 0.0, 8e5, 0.0, 8e5, 0.0, 0.0, 8e5, 0.0, 8e5]   # one side of each
+    worst = 0.0
+    for _ in range(1000):
+        plant.step(pressures, 2)
+        w1, w2 = abs(plant.data.qpos[0]), abs(plant.data.qpos[4])
+        worst = max(worst, 2 * np.arccos(min(1.0, w1)), 2 * np.arccos(min(1.0, w2)))
+    assert worst < 0.4 * 1.5          # a soft limit: one side at full pressure, 0.50 measured
     assert plant.instabilities == 0
