@@ -16,8 +16,10 @@ Two solvers, verified against each other and against independent references in t
 - `ActiveSetQP` (default): an exact primal active-set method. With the bounds of the working set
   fixed, the free tensions are F_f = F_pre,f + A_f^T lam with (A_f A_f^T + eps I) lam =
   tau - A_w F_w - A_f F_pre,f: one 3x3 solve per hinge (cofactors; LU when fewer than three
-  muscles of a hinge are free and the block is nearly singular). It starts from the previous
-  step's working set, so a control step usually takes one iteration.
+  muscles of a hinge are free and the block is nearly singular). It first tries every muscle
+  free (within the bounds, that is the solution), else starts from the previous step's working
+  set, so a control step usually takes one iteration. In the control step the all-free
+  system's sums come with the muscle evaluation (MuscleEvaluator.evaluate_step: the same sums).
 - `ProxsuiteHinge`: proxsuite's dense QP on the slack form (x = [F; s], A_h F + s = tau_h, weight
   1/eps_p on |s|^2 with eps_p = 1e-6 for proxsuite's conditioning), warm-started from its
   previous result, its iterations capped, then polished by the exact active-set method from the
@@ -25,7 +27,7 @@ Two solvers, verified against each other and against independent references in t
 """
 
 from dataclasses import dataclass
-from operator import lt, mul, sub
+from operator import lt, mul
 
 import numpy as np
 
@@ -33,6 +35,7 @@ import numpy as np
 EPS_REL = 1e-9
 #: A hinge is saturated when the unreached torque exceeds this (N m).
 SATURATION_TOL_NM = 1e-6
+_TOL2 = SATURATION_TOL_NM ** 2
 
 
 @dataclass
@@ -142,27 +145,52 @@ class ActiveSetQP:
             b2 -= c2 * f
         return _solve3(g00, g01, g02, g11, g12, g22, b0, b1, b2)
 
-    def solve_lists(self, rows, tau, lower, upper, target, state=None):
+    def solve_lists(self, rows, tau, lower, upper, target, state=None, gram=None):
         """
         Solve on lists of floats (rows: A's 3 rows).
 
         Returns (tensions, residual, iterations, converged), the first two as lists. A control
         step usually takes one iteration: the previous working set is still the solution's.
+        gram: (G00, G01, G02, G11, G12, G22, T0, T1, T2) with G = A A^T and T = A target, each
+        sum in the muscles' order (MuscleEvaluator.evaluate_step), or None: computed here (the
+        same sums, so the same result to the last bit).
+
+        The unconstrained minimum (every muscle free, one 3x3 solve) comes first: within the
+        bounds it is the QP's solution (strictly convex), whatever the working set was. Else the
+        active set starts from the previous working set (or the given state), and from an empty
+        one with nothing pinned its first iteration is this same solve.
         """
-        n = self.n
-        everyone = range(n)
         a0, a1, a2 = rows
         s = self.state if state is None else [int(v) for v in state]
+        # every muscle free: the unconstrained minimum, one 3x3 solve
+        e0, e1, e2 = self._eps
+        if gram is None:
+            l0, l1, l2 = self._dual_free(rows, tau, target)
+        else:
+            g00, g01, g02, g11, g12, g22, t0, t1, t2 = gram
+            l0, l1, l2 = _solve3(e0 + g00, g01, g02, e1 + g11, g12, e2 + g22,
+                                 tau[0] - t0, tau[1] - t1, tau[2] - t2)
+        # its tensions, each within its bounds? (a loop: cheaper than a list and two min()s)
+        x = []
+        for t, c0, c1, c2, lo, hi in zip(target, a0, a1, a2, lower, upper):
+            v = t + c0 * l0 + c1 * l1 + c2 * l2
+            if not lo <= v <= hi:
+                break
+            x.append(v)
+        else:
+            self.state = s if not any(s) else [0] * self.n
+            # tau - A x = eps lam: the penalty's slack (the objective's stationarity), to
+            # rounding (_residual's sums would add theirs)
+            return x, [e0 * l0, e1 * l1, e2 * l2], 1, True
+        first = None if any(s) else (
+            (l0, l1, l2), [t + c0 * l0 + c1 * l1 + c2 * l2 for t, c0, c1, c2 in
+                           zip(target, a0, a1, a2)])
+        n = self.n
+        everyone = range(n)
         pinned = [] if all(map(lt, lower, upper)) else \
             [i for i in everyone if lower[i] >= upper[i]]       # no reach: stays at F_max
-        if not pinned and not any(s):
-            # every muscle free before (the usual control step): if they all stay within their
-            # bounds, that is the solution; else the loop's first iteration repeats this one
-            l0, l1, l2 = self._dual_free(rows, tau, target)
-            x = [t + c0 * l0 + c1 * l1 + c2 * l2 for t, c0, c1, c2 in zip(target, a0, a1, a2)]
-            if min(map(sub, x, lower)) >= 0.0 and min(map(sub, upper, x)) >= 0.0:
-                self.state = s
-                return x, _residual(rows, tau, x), 1, True
+        if pinned:
+            first = None
         s = list(s)
         for i in pinned:
             s[i] = -1
@@ -173,9 +201,13 @@ class ActiveSetQP:
         it = 0
         while it < self.max_iter:
             it += 1
-            l0, l1, l2 = self._dual(rows, tau, lower, upper, target, s)
-            free = [i for i in everyone if not s[i]]
-            cand = [target[i] + a0[i] * l0 + a1[i] * l1 + a2[i] * l2 for i in free]
+            if first is not None:                   # every muscle free: solved above
+                (l0, l1, l2), cand = first
+                first, free = None, list(everyone)
+            else:
+                l0, l1, l2 = self._dual(rows, tau, lower, upper, target, s)
+                free = [i for i in everyone if not s[i]]
+                cand = [target[i] + a0[i] * l0 + a1[i] * l1 + a2[i] * l2 for i in free]
             if all(lower[i] <= c <= upper[i] for i, c in zip(free, cand)):
                 for i, c in zip(free, cand):
                     x[i] = c
@@ -339,6 +371,15 @@ class MuscleAllocator:
         self.f_pre = np.asarray(f_pre, dtype=float)
         self.n = self.f_pre.size
         self._f_pre = self.f_pre.tolist()
+        if len(self.hinge_slices) != 2 or self.hinge_slices[0].start != 0 \
+                or self.hinge_slices[0].stop != self.hinge_slices[1].start \
+                or self.hinge_slices[1].stop != self.n:
+            raise ValueError("allocation: two hinges, the first one's muscles first")
+        self._split = k = self.hinge_slices[0].stop
+        self._f_pre_hinges = self._f_pre[:k], self._f_pre[k:]
+        # the lower bounds where every muscle reaches F_min (never changed: shared by the steps)
+        self._lower = [self.f_min] * self.n
+        self._lower_hinges = self._lower[:k], self._lower[k:]
         eps = [penalty_eps(block) for block in home.torque_maps]
         self.qps = [ActiveSetQP(sl.stop - sl.start, [e] * 3)
                     for sl, e in zip(self.hinge_slices, eps)]
@@ -361,30 +402,38 @@ class MuscleAllocator:
                                    [a.tolist() for a in state.torque_maps],
                                    state.f_max.tolist())
 
-    def allocate_lists(self, tau, blocks, f_max) -> Allocation:
+    def allocate_lists(self, tau, blocks, f_max, grams=None) -> Allocation:
         """
         Allocate in the loop form, on lists of floats.
 
-        tau (6), each hinge's torque map A_h as its 3 rows, F_max (10).
+        tau (6), each hinge's torque map A_h as its 3 rows, F_max (10); grams: per hinge
+        (A_h A_h^T, A_h F_pre) as MuscleEvaluator.evaluate_step gives them with this
+        allocator's f_pre as the target (ActiveSetQP.solve_lists), or None.
         """
         f_min = self.f_min
         # bounds() on floats
-        lower = [f_min] * self.n if min(f_max) > f_min else \
-            [f if f < f_min else f_min for f in f_max]
-        tensions, residual, converged = [], [], True
-        for h, (qp, sl, rows) in enumerate(zip(self.qps, self.hinge_slices, blocks)):
-            t, lo, hi = tau[3 * h:3 * h + 3], lower[sl], f_max[sl]
-            start = None
-            if self.hinges:             # proxsuite finds the working set, the exact QP polishes
-                start = self.hinges[h].working_set(np.array(rows), np.array(t), np.array(lo),
-                                                   np.array(hi), self.f_pre[sl])
-            x, r, _, ok = qp.solve_lists(rows, t, lo, hi, self._f_pre[sl], start)
-            tensions += x
-            residual += r
-            converged = converged and ok
-        r = residual
-        tol2 = SATURATION_TOL_NM ** 2
-        saturated = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2] > tol2,
-                     r[3] * r[3] + r[4] * r[4] + r[5] * r[5] > tol2)
-        return Allocation(np.array(tensions), np.array(residual), saturated, converged, lower,
-                          f_max)
+        if min(f_max) > f_min:
+            lower, (lo1, lo2) = self._lower, self._lower_hinges
+        else:
+            lower = [f if f < f_min else f_min for f in f_max]
+            lo1, lo2 = lower[:self._split], lower[self._split:]
+        k = self._split
+        tau1, tau2, hi1, hi2 = tau[:3], tau[3:], f_max[:k], f_max[k:]
+        start1 = start2 = None
+        if self.hinges:             # proxsuite finds the working set, the exact QP polishes
+            h1, h2 = self.hinges
+            start1 = h1.working_set(np.array(blocks[0]), np.array(tau1), np.array(lo1),
+                                    np.array(hi1), self.f_pre[:k])
+            start2 = h2.working_set(np.array(blocks[1]), np.array(tau2), np.array(lo2),
+                                    np.array(hi2), self.f_pre[k:])
+        gram1, gram2 = (None, None) if grams is None else grams
+        qp1, qp2 = self.qps
+        pre1, pre2 = self._f_pre_hinges
+        x1, r1, _, ok1 = qp1.solve_lists(blocks[0], tau1, lo1, hi1, pre1, start1, gram1)
+        x2, r2, _, ok2 = qp2.solve_lists(blocks[1], tau2, lo2, hi2, pre2, start2, gram2)
+        a, b, c = r1
+        d, e, f = r2
+        both = np.array(x1 + x2 + r1 + r2)         # one array, two views: one numpy call
+        return Allocation(both[:self.n], both[self.n:],
+                          (a * a + b * b + c * c > _TOL2, d * d + e * e + f * f > _TOL2),
+                          ok1 and ok2, lower, f_max)

@@ -5,19 +5,24 @@ Speed of the controller: one full step, its parts, and the fuzzy inference vs sc
 
 - Controller step (reference sample + fuzzy tuning + computed torque + allocation + pressures),
   in process, along the paper's trajectory with a perturbed state: median and p99 per step for
-  the fuzzy and the ctc law and both allocation solvers. Goal: median < 100 us and at most
-  15x the bare computed-torque law below.
+  the fuzzy and the ctc law and both allocation solvers, and the fuzzy step with the exact
+  inference in place of the table. Goal: median < 100 us and at most 15x the bare
+  computed-torque law below.
   Baselines of the same run: a bare computed-torque law (Pinocchio crba + nonLinearEffects and
-  the matrix product, about the least any such controller does) and one small numpy ufunc call
-  (the unit of Python overhead on this machine).
-- Breakdown of the fuzzy step: each part called on its own on the same states (reference
-  sample, fuzzy tuning, Pinocchio M and h, muscle kinematics and force law, allocation,
-  pressures with the lead filter); the rest of the step (input checks, integral, torque,
-  command) is the difference to the whole.
+  the matrix product, the issue's yardstick), the same torque by Pinocchio's RNEA alone (one
+  call: what the step itself uses) and one small numpy ufunc call (the unit of Python overhead
+  on this machine).
+- Breakdown of the fuzzy step: each part called on its own, in the step's own forms, on the
+  same states (reference sample, fuzzy tuning, the torque M(q) u + h(q, qd) by RNEA, muscle
+  kinematics, force law and the allocation's sums, allocation, pressures with the lead filter);
+  the rest of the step (input checks, errors, integral, acceleration, the command's arrays) is
+  the difference to the whole.
 - Fuzzy inference for six joints against scikit-fuzzy's ControlSystemSimulation.compute on the
   same inputs (one compute per joint, the same two-output rule base). Goal: >= 1000x. And the
-  lookup table the controller can read instead (fuzzy.FuzzyTable, FuzzyTuner(exact=False))
-  on the same inputs.
+  table the controller reads instead (fuzzy.FuzzyTable, the inference's closed form) on the
+  same inputs.
+
+Benchmarks measure and print; they never fail on a slow machine.
 """
 
 import math
@@ -61,8 +66,28 @@ def _percentiles(samples_s):
     return float(np.median(us)), float(np.percentile(us, 99))
 
 
-def step_timing(model, law='fuzzy', solver='active_set', steps=4000, seed=0, calibrated=False):
+def step_timing(model, law='fuzzy', solver='active_set', steps=4000, seed=0, calibrated=False,
+                exact=False):
+    """(median, p99, thread CPU mean) of a step in us; exact: the exact fuzzy inference."""
+    return _timed_steps(model, law, solver, steps, seed, calibrated, exact)[:3]
+
+
+def step_against_bare_law(model, steps=4000, seed=0, block=250):
+    """
+    Time the fuzzy step in blocks of `block` steps, each followed by 3 x block bare laws.
+
+    Returns (step median, p99, thread CPU mean, bare law median, ratio), times in us: the
+    ratio is the median over the blocks of each block's step median over the bare law's median
+    right after it (the same moment of this machine, whose speed drifts within seconds).
+    """
+    return _timed_steps(model, 'fuzzy', 'active_set', steps, seed, False, False, block)
+
+
+def _timed_steps(model, law, solver, steps, seed, calibrated, exact, block=None):
     core = _core(model, law, solver, calibrated)
+    if exact:
+        from .laws import FuzzyTuner
+        core.tuner = FuzzyTuner(core.config.factors, core.fuzzy, exact=True)
     traj = _trajectory()
     core.set_reference(traj, 0.0)
     rng = np.random.default_rng(seed)
@@ -73,26 +98,52 @@ def step_timing(model, law='fuzzy', solver='active_set', steps=4000, seed=0, cal
         core.step(t, q, qd)
     core.set_reference(traj, 0.0)
     times = np.empty(steps)
-    cpu = np.empty(steps)
+    # The thread's CPU time over the blocks' steps, not per step: time.thread_time is a system
+    # call here (no vDSO clock), and one per step made the steps measure 25-35 % slower (the
+    # kernel's entry and exit evict what the step keeps in the caches and TLB).
+    cpu = 0.0
     clock, thread = time.perf_counter, time.thread_time
-    for k, (t, q, qd) in enumerate(states):
+    block = block or steps
+    bare, ratios = [], []
+    for start in range(0, steps, block):
         c0 = thread()
-        t0 = clock()
-        cmd = core.step(t, q, qd)
-        times[k] = clock() - t0
-        cpu[k] = thread() - c0
+        for k in range(start, min(start + block, steps)):
+            t, q, qd = states[k]
+            t0 = clock()
+            cmd = core.step(t, q, qd)
+            times[k] = clock() - t0
+        cpu += thread() - c0
+        if block < steps:
+            law_us = _bare_law_us(model, 3 * block)
+            bare.append(law_us)
+            ratios.append(np.median(times[start:start + block]) * 1e6 / law_us)
     assert cmd.status == 'track'
-    return _percentiles(times) + (_percentiles(cpu)[0],)
+    out = _percentiles(times) + (cpu / steps * 1e6,)
+    return out + ((float(np.median(bare)), float(np.median(ratios))) if bare else ())
+
+
+def _bare_law_us(model, n):
+    """Median (us) of n bare computed-torque laws (as `baselines`)."""
+    import pinocchio as pin
+    pm, pd = model.pinocchio
+    q, qd, u = np.full(6, 0.05), np.zeros(6), np.ones(6)
+    crba, nle, clock = pin.crba, pin.nonLinearEffects, time.perf_counter
+    times = np.empty(n)
+    for k in range(n):
+        t0 = clock()
+        _ = crba(pm, pd, q) @ u + nle(pm, pd, q, qd)
+        times[k] = clock() - t0
+    return float(np.median(times)) * 1e6
 
 
 def step_parts(model, steps=2000, seed=0) -> dict:
     """
     Time each part of a fuzzy step: the median (us) of each.
 
-    Each part is called on its own (the loop's forms, on the lists a step passes) along the
-    bench's states, interleaved with whole steps (of a second core) so that both see the same
-    load; the rest of the step (input checks, errors, integral, torque, command) is the whole
-    minus the parts.
+    Each part is called on its own, in the form the step calls it (ControllerCore.step), on
+    the lists a step passes, along the bench's states, interleaved with whole steps (of a
+    second core) so that both see the same load; the rest of the step (input checks, errors,
+    integral, acceleration, the command's arrays) is the whole minus the parts.
     """
     core, whole = _core(model, 'fuzzy', 'active_set'), _core(model, 'fuzzy', 'active_set')
     traj = _trajectory()
@@ -105,29 +156,33 @@ def step_parts(model, steps=2000, seed=0) -> dict:
     qds = [np.array(d[1]) for d in desired]
     qls = [q.tolist() for q in qs]
     errors = [([a - b for a, b in zip(d[0], ql)], [0.0] * 6) for d, ql in zip(desired, qls)]
-    kp, kd = core.config.kp.tolist(), core.config.kd.tolist()
-    pm, pd = core._pin_model, core._pin_data
-    states = [core.muscles.evaluate_lists(ql) for ql in qls]
-    torques = []
-    for (_, _, qdd_d), (e, e_dot), q, qd in zip(desired, errors, qs, qds):
-        kmp, kmd, _, _ = core.tuner.gain_lists(e, e_dot, kp, kd)
-        u = np.array(qdd_d) + np.array(kmd) * e_dot + np.array(kmp) * e
-        torques.append((core._crba(pm, pd, q) @ u + core._nle(pm, pd, q, qd)).tolist())
-    allocs = [core.allocator.allocate_lists(tau, st[1], st[3]) for tau, st in zip(torques, states)]
+    kp, kd, ki = core._kp, core._kd, core._ki
+    pm, pd, rnea = core._pin_model, core._pin_data, core._rnea
+    f_pre = core.allocator._f_pre
+    states = [core.muscles.evaluate_step(ql, f_pre) for ql in qls]
+    accelerations = []
+    for (_, _, qdd_d), (e, e_dot) in zip(desired, errors):
+        kmp, kmd = core.tuner.gain_pair(e, e_dot, kp, kd)
+        accelerations.append([a + b * c + d * f + g * 0.0 for a, b, c, d, f, g in
+                              zip(qdd_d, kmd, e_dot, kmp, e, ki)])
+    torques = [rnea(pm, pd, q, qd, np.array(u)).tolist()
+               for q, qd, u in zip(qs, qds, accelerations)]
+    allocs = [core.allocator.allocate_lists(tau, st[0], st[2], st[4])
+              for tau, st in zip(torques, states)]
 
     def pressures(k):
-        _, _, eps, _, shape = states[k]
-        return core._clamp(core.compensator.apply(ts[k], core.muscles.pressure_list(
-            allocs[k].tensions.tolist(), eps, shape)))
+        _, eps, _, shape, _ = states[k]
+        return np.array(core.compensator.apply_clamped(ts[k], core.muscles.pressure_list(
+            allocs[k].tensions.tolist(), eps, shape), core._p_max))
 
     parts = {
         'reference_sample': lambda k: traj.sample_lists(ts[k]),
-        'fuzzy_tuning': lambda k: core.tuner.gain_lists(*errors[k], kp, kd),
-        'pinocchio_M_h': lambda k: (core._crba(pm, pd, qs[k]).tolist(),
-                                    core._nle(pm, pd, qs[k], qds[k]).tolist()),
-        'muscles_evaluate': lambda k: core.muscles.evaluate_lists(qls[k]),
-        'allocation': lambda k: core.allocator.allocate_lists(torques[k], states[k][1],
-                                                              states[k][3]),
+        'fuzzy_tuning': lambda k: core.tuner.gain_pair(*errors[k], kp, kd),
+        'torque_rnea': lambda k: rnea(pm, pd, qs[k], qds[k],
+                                      np.array(accelerations[k])).tolist(),
+        'muscles_evaluate': lambda k: core.muscles.evaluate_step(qls[k], f_pre),
+        'allocation': lambda k: core.allocator.allocate_lists(torques[k], states[k][0],
+                                                              states[k][2], states[k][4]),
         'pressures_lead_filter': pressures,
         'step': lambda k: whole.step(ts[k], qs[k], qds[k]),
     }
@@ -146,6 +201,7 @@ def step_parts(model, steps=2000, seed=0) -> dict:
 
 
 def baselines(model, n=20000):
+    """Medians (us): the bare computed-torque law, the same torque by RNEA, one numpy ufunc."""
     import pinocchio as pin
     pm, pd = model.pinocchio
     q, qd, u = np.full(6, 0.05), np.zeros(6), np.ones(6)
@@ -155,13 +211,18 @@ def baselines(model, n=20000):
         t0 = clock()
         _ = pin.crba(pm, pd, q) @ u + pin.nonLinearEffects(pm, pd, q, qd)
         times[k] = clock() - t0
+    rnea = np.empty(n)
+    for k in range(n):
+        t0 = clock()
+        pin.rnea(pm, pd, q, qd, u)
+        rnea[k] = clock() - t0
     small = np.ones((12, 7))
     ufunc = np.empty(n)
     for k in range(n):
         t0 = clock()
         np.add(small, small)
         ufunc[k] = clock() - t0
-    return _percentiles(times)[0], _percentiles(ufunc)[0]
+    return _percentiles(times)[0], _percentiles(rnea)[0], _percentiles(ufunc)[0]
 
 
 def _skfuzzy_simulation(n_out=241):
@@ -205,11 +266,15 @@ def fuzzy_vs_skfuzzy(sets=40, seed=1):
         table.lookup(*lists[k % sets], ones, ones)
         ours[k], looked_up[k] = t1 - t0, clock() - t1
     table_us = _percentiles(looked_up)[0]
+    # the table's error: at random points over the universe and a little beyond
+    e, ec = rng.uniform(-6.5, 6.5, size=(2, 20000))
+    table_diff = float(np.max(np.abs(np.stack(table.infer(e, ec)) - np.stack(fis.infer(e, ec)))))
     try:
         sim = _skfuzzy_simulation()
     except ImportError:
         return {'fuzzy_6joint_us_median': _percentiles(ours)[0],
-                'fuzzy_table_6joint_us_median': table_us, 'skfuzzy': 'not installed'}
+                'fuzzy_table_6joint_us_median': table_us, 'fuzzy_table_max_abs_diff': table_diff,
+                'skfuzzy': 'not installed'}
     theirs = np.empty(sets)
     diff = 0.0
     for k in range(sets):
@@ -225,6 +290,7 @@ def fuzzy_vs_skfuzzy(sets=40, seed=1):
         diff = max(diff, float(np.max(np.abs(np.array(out).ravel() - fis.infer_flat(e, ec)))))
     ours_med, theirs_med = _percentiles(ours)[0], _percentiles(theirs)[0]
     return {'fuzzy_6joint_us_median': ours_med, 'fuzzy_table_6joint_us_median': table_us,
+            'fuzzy_table_max_abs_diff': table_diff,
             'skfuzzy_6joint_us_median': theirs_med,
             'fuzzy_speedup_vs_skfuzzy': theirs_med / ours_med,
             'fuzzy_max_abs_diff_vs_skfuzzy': diff}
@@ -239,23 +305,31 @@ def bench() -> dict:
     from pma_description import ShoulderModel
     model = ShoulderModel.load()
     out = {}
-    ctc_law_us, ufunc_us = baselines(model)
+    # The fuzzy step, the goal's figure, is timed REPEATS times, in blocks each followed by the
+    # bare law: this shared machine's speed drifts by tens of percent within seconds (every part
+    # in proportion), so each block's step is compared with the bare law right after it, and a
+    # repetition's ratio is the median over its blocks. As timeit does, the best step is the
+    # code's figure (other processes only add time), and the worst says what a slow moment
+    # costs; the goal's ratio is the median of the repetitions'.
+    reps = [step_against_bare_law(model, seed=k) for k in range(REPEATS)]
+    ratios = [r[4] for r in reps]
+    ctc_law_us, rnea_us, ufunc_us = baselines(model)
     out['baseline_bare_ctc_law_us'] = ctc_law_us
+    out['baseline_rnea_us'] = rnea_us
     out['baseline_numpy_ufunc_us'] = ufunc_us
-    # The fuzzy step, the goal's figure, is timed REPEATS times: this shared machine's speed
-    # drifts by tens of percent between moments (every part in proportion), so each repetition's
-    # median is kept and the spread printed; as timeit does, the best one is the code's figure
-    # (other processes only add time), and the worst says what a slow moment costs.
-    reps = [step_timing(model, 'fuzzy', 'active_set', seed=k) for k in range(REPEATS)]
-    best = min(reps)
+    out['baseline_bare_ctc_law_us_of_repeats'] = [r[3] for r in reps]
+    best = min(r[:3] for r in reps)
     out['step_fuzzy_active_set_us_median'], out['step_fuzzy_active_set_us_p99'], \
-        out['step_fuzzy_active_set_cpu_us_median'] = best
+        out['step_fuzzy_active_set_cpu_us_mean'] = best
     out['step_fuzzy_active_set_us_median_of_repeats'] = [r[0] for r in reps]
-    for law, solver, cal in (('ctc', 'active_set', False), ('fuzzy', 'proxsuite', False),
-                             ('fuzzy', 'active_set', True)):
-        med, p99, cpu = step_timing(model, law, solver, calibrated=cal)
-        key = f'step_{law}_{solver}' + ('_calibrated' if cal else '')
-        out[key + '_us_median'], out[key + '_us_p99'], out[key + '_cpu_us_median'] = \
+    out['step_over_bare_ctc_law_of_repeats'] = ratios
+    ratio = out['step_over_bare_ctc_law'] = float(np.median(ratios))
+    variants = (('ctc', 'active_set', False, False), ('fuzzy', 'proxsuite', False, False),
+                ('fuzzy', 'active_set', True, False), ('fuzzy', 'active_set', False, True))
+    for law, solver, cal, exact in variants:
+        med, p99, cpu = step_timing(model, law, solver, calibrated=cal, exact=exact)
+        key = _key(law, solver, cal, exact)
+        out[key + '_us_median'], out[key + '_us_p99'], out[key + '_cpu_us_mean'] = \
             med, p99, cpu
     parts = step_parts(model)
     out.update({f'part_{k}_us_median': v for k, v in parts.items()})
@@ -264,36 +338,50 @@ def bench() -> dict:
     out['step_in_ufunc_calls'] = med / ufunc_us
     print('pma_control benchmark (in process, one controller step = reference + fuzzy tuning + '
           'computed torque + allocation + pressures):')
-    for law, solver, cal in (('fuzzy', 'active_set', ''), ('ctc', 'active_set', ''),
-                             ('fuzzy', 'proxsuite', ''), ('fuzzy', 'active_set', '_calibrated')):
-        key = f'step_{law}_{solver}{cal}'
-        print(f"  step {law:5s} / {solver:10s}{' calibrated' if cal else '':11s}: median "
+    for law, solver, cal, exact in (('fuzzy', 'active_set', False, False),) + variants:
+        key = _key(law, solver, cal, exact)
+        label = ' calibrated' if cal else ' exact inference' if exact else ''
+        print(f"  step {law:5s} / {solver:10s}{label:16s}: median "
               f"{out[key + '_us_median']:7.1f} us, "
-              f"p99 {out[key + '_us_p99']:7.1f} us (thread CPU median "
-              f"{out[key + '_cpu_us_median']:.1f} us)")
+              f"p99 {out[key + '_us_p99']:7.1f} us (thread CPU mean "
+              f"{out[key + '_cpu_us_mean']:.1f} us)")
     meds = out['step_fuzzy_active_set_us_median_of_repeats']
     print(f'  fuzzy / active_set medians of {REPEATS} repetitions: best {min(meds):.1f}, '
-          f'median {float(np.median(meds)):.1f}, worst {max(meds):.1f} us')
+          f'median {float(np.median(meds)):.1f}, worst {max(meds):.1f} us; the bare CTC law '
+          f"between their blocks: {', '.join(f'{r[3]:.1f}' for r in reps)} us")
     print(f"  goal median < 100 us: {'met' if med < 100 else 'NOT met'} by the best repetition "
           f"({med:.1f} us); {'met' if max(meds) < 100 else 'not met'} by the worst "
           f"({max(meds):.1f} us)")
     print(f"  goal median <= {RATIO_GOAL:g}x the bare CTC law: "
-          f"{'met' if med <= RATIO_GOAL * ctc_law_us else 'NOT met'} "
-          f"({med / ctc_law_us:.1f}x)")
-    print('  fuzzy step part by part (medians, each called on its own, interleaved with whole '
-          'steps): ' + ', '.join(f"{k.replace('_', ' ')} {v:.1f}" for k, v in parts.items())
-          + ' us')
-    print(f'  baselines: bare CTC law (Pinocchio) {ctc_law_us:.1f} us '
-          f'(step = {med / ctc_law_us:.1f}x), one numpy ufunc {ufunc_us:.2f} us '
-          f'(step = {med / ufunc_us:.0f} ufunc calls)')
-    print(f"  fuzzy outputs, 6 joints: lookup table {out['fuzzy_table_6joint_us_median']:.1f} us "
-          f"(the controller's), exact inference {out['fuzzy_6joint_us_median']:.1f} us")
+          f"{'met' if ratio <= RATIO_GOAL else 'NOT met'} ({ratio:.1f}x, the median of the "
+          f"repetitions' {', '.join(f'{r:.1f}' for r in ratios)}: each the median over its "
+          f"blocks of the step over the bare law right after it; the best step over the bare "
+          f"law's own run below: {med / ctc_law_us:.1f}x)")
+    step = parts['step']
+    print(f'  fuzzy step part by part (medians, each called on its own, interleaved with whole '
+          f'steps; whole step {step:.1f} us):')
+    for k, v in parts.items():
+        if k != 'step':
+            print(f"    {k.replace('_', ' '):22s} {v:7.1f} us  {100 * v / step:5.1f} %")
+    print(f'  baselines: bare CTC law (Pinocchio crba + nonLinearEffects + matrix product) '
+          f'{ctc_law_us:.1f} us, the same torque by RNEA (what the step uses) {rnea_us:.1f} us '
+          f'(best step = {med / rnea_us:.1f}x), one numpy ufunc {ufunc_us:.2f} us (best step = '
+          f'{med / ufunc_us:.0f} ufunc calls)')
+    print(f"  fuzzy outputs, 6 joints: table {out['fuzzy_table_6joint_us_median']:.1f} us "
+          f"(the controller's; max |table - inference| "
+          f"{out['fuzzy_table_max_abs_diff']:.1e} fuzzy units), exact inference "
+          f"{out['fuzzy_6joint_us_median']:.1f} us")
     if 'skfuzzy_6joint_us_median' in out:
         print(f"  fuzzy inference, 6 joints: {out['fuzzy_6joint_us_median']:.1f} us vs "
               f"scikit-fuzzy {out['skfuzzy_6joint_us_median'] / 1e3:.2f} ms: "
               f"{out['fuzzy_speedup_vs_skfuzzy']:.0f}x faster (goal >= 1000x), "
               f"max |diff| {out['fuzzy_max_abs_diff_vs_skfuzzy']:.1e}")
     return out
+
+
+def _key(law, solver, calibrated, exact):
+    return f'step_{law}_{solver}' + ('_calibrated' if calibrated else '') + \
+        ('_exact_inference' if exact else '')
 
 
 if __name__ == '__main__':

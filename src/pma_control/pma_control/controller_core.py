@@ -15,7 +15,13 @@ repeats the filter's last output.
 
 The step computes on Python floats (lists) between Pinocchio's calls and the Command's arrays:
 with six joints and ten muscles a numpy call (about 2 us on the project's machine) costs more
-than the arithmetic it would vectorize.
+than the arithmetic it would vectorize. Its forms (bench.py times them): the fuzzy gains from
+the fuzzy system's table (FuzzyTable: the inference's closed form, to rounding), the torque
+M(q) u + h(q, qd) from one call of Pinocchio's RNEA, the muscles and the allocation's sums in
+one pass (MuscleEvaluator.evaluate_step), the allocation's all-free solve first
+(ActiveSetQP), the lead filter and the clamp in one pass (LagCompensator.apply_clamped), loops
+rather than comprehensions, and the command's arrays in few numpy calls. test_fast_step.py
+keeps them equal to the plain forms (the exact inference, crba + nonLinearEffects, ...).
 """
 
 from collections import Counter
@@ -30,7 +36,7 @@ from .allocation import MuscleAllocator
 from .approach import Approach
 from .config_file import ControllerConfig
 from .fuzzy import PaperFuzzySystem
-from .laws import ctc_torque, fuzzy_torque, FuzzyTuner, LagCompensator
+from .laws import ctc_acceleration, FuzzyTuner, LagCompensator
 from .muscles import MuscleEvaluator
 from .prediction import predict
 from .reference import Trajectory
@@ -75,8 +81,9 @@ class ControllerCore:
         self.fuzzy = PaperFuzzySystem()
         self._pin_model, self._pin_data = model.pinocchio
         import pinocchio
-        self._crba = pinocchio.crba
-        self._nle = pinocchio.nonLinearEffects
+        # tau = M(q) u + h(q, qd) (Eq. 20 / 25) in one call: the recursive Newton-Euler
+        # algorithm gives it without forming M (crba + nonLinearEffects' torque, to rounding)
+        self._rnea = pinocchio.rnea
         self.stats = Counter()                  # steps, saturated steps per hinge, holds
         self.scheduler = ReferenceScheduler(self.stats)
         self._t_last: Optional[float] = None   # time of the last tracking step (any reference)
@@ -181,11 +188,19 @@ class ControllerCore:
             reason = None if math.isfinite(t) else 'non_finite_time'
         except (TypeError, ValueError):
             reason = 'wrong_type'
-        reason = reason or self.check_state(q, qd)
+        if reason is None:
+            if q.shape != (6,) or qd.shape != (6,):
+                reason = 'wrong_size'
+            else:
+                ql, qdl = q.tolist(), qd.tolist()
+                # check_state's test, on the lists the step goes on with
+                if not (all(map(_ANGLE_OK, map(abs, ql))) and all(map(_RATE_OK, map(abs, qdl)))):
+                    reason = self.check_state(q, qd)
         if reason is not None:
             self.rejections[reason] += 1
             return self.hold(t, reason)
-        if self.reference is None:
+        sched = self.scheduler
+        if sched.reference is None:
             return self.pretension_command(t, q)
         if self._t_last is not None and t < self._t_last:
             # The clock started again (a restarted simulator under use_sim_time, a stepped
@@ -193,8 +208,6 @@ class ControllerCore:
             self.stats['clock_jumps_back'] += 1
             self.reset_integral()
         self._t_last = t
-        ql, qdl = q.tolist(), qd.tolist()
-        sched = self.scheduler
         if not sched.begun:
             if sched.waits(t, qdl):                     # the arm still moves: hold on
                 return self.pretension_command(t, q)
@@ -211,57 +224,64 @@ class ControllerCore:
             q_d, qd_d, qdd_d = sched.desired(t)
             e = list(map(sub, q_d, ql))
         e_dot = list(map(sub, qd_d, qdl))
-        kp0, kd0 = self._kp, self._kd
+        kp, kd = self._kp, self._kd
         approaching = sched.approaching(t)
         if approaching:
             # softer during an approach: it is slow, and its error is large (valves saturate)
             g = cfg.approach_gain_scale
-            kp0, kd0 = [k * (g * g) for k in kp0], [k * g for k in kd0]
-        # Integral of e over the step just ended (held at its bound, frozen while saturated and
-        # during an approach: a transition, whose gains are not the ones the integral suits).
+            kp, kd = [k * (g * g) for k in kp], [k * g for k in kd]
+        fuzzy = cfg.law == 'fuzzy'
+        if fuzzy:                                   # Eq. 23-24: the tuned gains
+            kp, kd = self.tuner.gain_pair(e, e_dot, kp, kd)
+        # Eq. 20 / Eq. 25, plus the integral term (zero with ki = 0: the paper's laws): the
+        # acceleration u (laws.ctc_acceleration), then M(q) u + h(q, qd) by Pinocchio's RNEA.
+        # The integral of e over the step just ended comes first (held at its bound, frozen
+        # while saturated and during an approach: a transition, whose gains are not the ones
+        # the integral suits). Loops, not comprehensions: cheaper on six joints.
         dt = 0.0 if self._t_prev is None else min(t - self._t_prev, 0.05)
         self._t_prev = t
         if dt > 0.0 and not self._saturated_last and not approaching:
             lim = cfg.integral_limit
-            self._integral = [-lim if (v := i + x * dt) < -lim else lim if v > lim else v
-                              for i, x in zip(self._integral, e)]
-        mass = self._crba(self._pin_model, self._pin_data, q).tolist()
-        bias = self._nle(self._pin_model, self._pin_data, q, qd).tolist()
-        # Eq. 20 / Eq. 25, plus the integral term (zero with ki = 0: the paper's laws)
-        if cfg.law == 'fuzzy':
-            torque, kp, kd = fuzzy_torque(mass, bias, qdd_d, e, e_dot, kp0, kd0, self.tuner,
-                                          self._ki, self._integral)
-        else:
-            kp, kd = kp0, kd0
-            torque = ctc_torque(mass, bias, qdd_d, e, e_dot, kp, kd, self._ki, self._integral)
+            integral = []
+            for i, x in zip(self._integral, e):
+                i += x * dt
+                integral.append(-lim if i < -lim else lim if i > lim else i)
+            self._integral = integral
+        u = ctc_acceleration(qdd_d, e, e_dot, kp, kd, self._ki, self._integral)
+        torque = self._rnea(self._pin_model, self._pin_data, q, qd, np.array(u)).tolist()
         if self._friction is not None:
             gain = cfg.friction_reference_gain
             torque = [a + b for a, b in zip(torque, self._friction.torque_list(
                 ql, [v + gain * x for v, x in zip(qd_d, e)]))]
         if not math.isfinite(sum(torque)):          # NaN or inf (or a sum beyond 1e308)
             return self.hold(t, 'non_finite_torque')
-        _, blocks, eps, f_max, shape = self.muscles.evaluate_lists(ql)
-        alloc = self.allocator.allocate_lists(torque, blocks, f_max)
+        allocator = self.allocator
+        blocks, eps, f_max, shape, grams = self.muscles.evaluate_step(ql, allocator._f_pre)
+        alloc = allocator.allocate_lists(torque, blocks, f_max, grams)
         # the valves' lag is cancelled on what they receive: the pressures
-        pressures = self._clamp(self.compensator.apply(
-            t, self.muscles.pressure_list(alloc.tensions.tolist(), eps, shape)))
+        pressures = self.compensator.apply_clamped(
+            t, self.muscles.pressure_list(alloc.tensions.tolist(), eps, shape), self._p_max)
+        pressures = self._clamp(pressures) if not math.isfinite(sum(pressures)) else \
+            np.array(pressures)
         if cfg.pressure_feedback_gain > 0.0 and pressure is not None:
             pressures = self._pressure_feedback(pressures, pressure)
-        if cfg.law == 'fuzzy' or approaching:          # the gains in use, for the command
-            kp, kd = np.array(kp), np.array(kd)
+        if fuzzy or approaching:          # the gains in use, for the command: one numpy call
+            arrays = np.array(torque + kp + kd)
+            torque, kp, kd = arrays[:6], arrays[6:12], arrays[12:]
         else:
-            kp, kd = cfg.kp, cfg.kd
-        self.stats['steps'] += 1
-        sat1, sat2 = alloc.saturated
-        self._saturated_last = bool(sat1 or sat2)
+            torque, kp, kd = np.array(torque), cfg.kp, cfg.kd
+        stats = self.stats
+        stats['steps'] += 1
+        sat1, sat2 = saturated = alloc.saturated
+        self._saturated_last = sat1 or sat2
         if sat1:
-            self.stats['saturated_hinge1'] += 1
+            stats['saturated_hinge1'] += 1
         if sat2:
-            self.stats['saturated_hinge2'] += 1
+            stats['saturated_hinge2'] += 1
         if not alloc.converged:
-            self.stats['allocation_not_converged'] += 1
-        cmd = Command(t, 'track', np.array(torque), alloc.tensions, pressures, kp, kd,
-                      alloc.residual, alloc.saturated, alloc)
+            stats['allocation_not_converged'] += 1
+        cmd = Command(t, 'track', torque, alloc.tensions, pressures, kp, kd, alloc.residual,
+                      saturated, alloc)
         self.last_safe = cmd
         return cmd
 

@@ -23,33 +23,29 @@ moment about its own peak is -+(1 - (1 - c)^3) / 6. All of it is polynomial in c
 matmul of [c, c^2, c^3, m, m^2] gives area and moment: no output grid, and a few dozen numpy
 operations for all joints at once.
 
-The control loop reads the surfaces from a lookup table instead (`FuzzyTable`, from
+The control loop reads the surfaces from a table instead (`FuzzyTable`, from
 `PaperFuzzySystem.table()`), as MATLAB's deployment of a fuzzy system does: fixed sets, rules and
-defuzzification make dKp, dKd fixed functions of (E, EC). The surfaces are smooth except on
-known lines: with the peaks 2 apart, in each unit square between the lines E, EC = -6, -5, ...,
-6 the memberships of E and EC are fixed linear functions whose order (which min, which max, which
-clip level is below 1/2) changes only on the square's diagonal (E - EC or E + EC constant). So
-the table holds the exact inference at a grid of TABLE_PER_UNIT nodes per unit, and interpolates
-linearly on triangles that split every cell along the diagonal parallel to its unit square's
-kink: the kinks lie on triangle edges and the error is second order everywhere. Below 0.025
-fuzzy units (dKd; dKp below 0.0025), 0.25 % of a base gain, where the outputs' +-3 units move
-it by +-30 % (test_fuzzy.py checks it at random and adversarial points). A lookup is a loop
-over plain floats: on this machine one numpy call on six numbers costs about what the loop
-spends on one joint.
+defuzzification make dKp, dKd fixed functions of (E, EC). With the peaks 2 apart, in each unit
+square between the lines E, EC = -6, -5, ..., 6 the memberships of E and EC are fixed linear
+functions whose order (which min, which max, which clip level is below 1/2) changes only on the
+square's diagonal (E - EC or E + EC constant). So on each of the square's two triangles every
+clip level and overlap is an affine function of E alone or of EC alone, the area and moment
+above are a quadratic and a cubic (sums of one-variable ones), and each output is their ratio:
+the table holds those polynomials' coefficients, 288 triangles, and a lookup is the inference
+itself, evaluated in another order (within TABLE_ERROR_BOUND = 1e-12 fuzzy units: rounding;
+test_fuzzy.py checks it at random and adversarial points, and the closed loop on the
+benchmark plant runs the same with either). A lookup is a loop over plain floats: on this
+machine one numpy call on six numbers costs about what the loop spends on one joint.
 """
-
-from array import array
 
 import numpy as np
 
 SET_NAMES = ('NB', 'NM', 'NS', 'ZO', 'PS', 'PM', 'PB')
 INPUT_RANGE = 6.0
 OUTPUT_RANGE = 3.0
-#: table nodes per unit of E and EC (12 units per axis)
-TABLE_PER_UNIT = 20
-#: max |table - exact inference| of either output, fuzzy units (test_fuzzy.py)
-TABLE_ERROR_BOUND = 0.025
-_TABLES = {}            # (rules, per_unit) -> FuzzyTable: built once per process (~0.5 s)
+#: max |table - exact inference| of either output, fuzzy units (test_fuzzy.py): rounding
+TABLE_ERROR_BOUND = 1e-12
+_TABLES = {}            # rules -> FuzzyTable: built once per process
 
 # Table 2 (dKp) and Table 3 (dKd): rows E = NB..PB, columns EC = NB..PB.
 TABLE_KP = (
@@ -105,15 +101,15 @@ class PaperFuzzySystem:
         self._half_range = INPUT_RANGE / (self.input_peaks[1] - self.input_peaks[0])
         self._sums = self._centroid_matrix()
 
-    def table(self, per_unit: int = TABLE_PER_UNIT) -> 'FuzzyTable':
+    def table(self) -> 'FuzzyTable':
         """
-        Return the lookup table of this system's surfaces.
+        Return the table of this system's surfaces (exact: `FuzzyTable`).
 
         It is built once per process and rule base.
         """
-        key = (self.rules.tobytes(), per_unit)
+        key = self.rules.tobytes()
         if key not in _TABLES:
-            _TABLES[key] = FuzzyTable(self, per_unit)
+            _TABLES[key] = FuzzyTable(self)
         return _TABLES[key]
 
     def _centroid_matrix(self) -> np.ndarray:
@@ -164,10 +160,24 @@ class PaperFuzzySystem:
     # ------------------------------------------------------------------------- defuzzification
     def defuzzify(self, c) -> np.ndarray:
         """Exact centroid of the max-aggregated clipped output sets (c: (m, 7) clip levels)."""
+        am = self._area_moment(c)
+        return am[:, 1] / am[:, 0]
+
+    def _area_moment(self, c) -> np.ndarray:
+        """(m, 2) area and moment of the aggregated output sets of clip levels c (m, 7)."""
         c2 = c * c
         m = np.minimum(np.minimum(c[:, :-1], c[:, 1:]), 0.5)
-        am = np.concatenate((c, c2, c2 * c, m, m * m), axis=1) @ self._sums
-        return am[:, 1] / am[:, 0]
+        return np.concatenate((c, c2, c2 * c, m, m * m), axis=1) @ self._sums
+
+    def aggregate(self, e, ec) -> np.ndarray:
+        """
+        Area and moment of the aggregated output sets for 1-D inputs of length n.
+
+        Shape (2n, 2): rows (dKp, dKd) of point 0, then of point 1, ...; columns area, moment
+        (the centroid is their ratio).
+        """
+        return self._area_moment(self.clip_levels(np.asarray(e, dtype=float),
+                                                  np.asarray(ec, dtype=float)))
 
     def infer_flat(self, e: np.ndarray, ec: np.ndarray) -> np.ndarray:
         """
@@ -202,39 +212,83 @@ class PaperFuzzySystem:
 
 class FuzzyTable:
     """
-    dKp, dKd of a PaperFuzzySystem by linear interpolation on kink-aligned triangles.
+    dKp, dKd of a PaperFuzzySystem in closed form per triangle: the inference, not a fit of it.
 
-    Cell (i, j) of the grid spans E in [-6 + i/N, -6 + (i+1)/N], EC likewise (N = per_unit),
-    local coordinates u, v in [0, 1]. Its unit square's kink runs along u = v where the unit
-    square's indices have an even sum ("main"), else along u + v = 1, and the cell is split
-    along the same diagonal. Per cell the flat table holds 13 floats: the main flag, then for
-    each triangle (main: u >= v first; else u + v <= 1 first) the planes a + b u + c v of dKp
-    and of dKd, fitted through the triangle's three nodes.
+    Unit square (i, j) of the universe spans E in [-6 + i, -5 + i], EC in [-6 + j, -5 + j],
+    local coordinates u, v in [0, 1]. Its kink runs along u = v where i + j is even ("main"),
+    else along u + v = 1, and splits it into two triangles (main: u >= v first; else
+    u + v <= 1 first). On each triangle every membership is one affine function of u (E's) or
+    of v (EC's), and so is every rule strength (the min of one of each), clip level c_k (a max
+    of strengths) and overlap m_k (a min of clip levels and 1/2). The aggregate's area and
+    moment are sums over the sets of polynomials of one c_k or m_k (degree 2 and 3: no
+    products of two), so on the triangle the area is A(u) + B(v), quadratics, the moment
+    M(u) + N(v), cubics, and each output their ratio. Per triangle the table holds 5 + 7
+    coefficients of each output, taken from the exact area and moment at 10 points inside the
+    triangle and checked at 15 others at build time (the build fails if the surface were not of
+    this form). A lookup is the inference up to rounding (TABLE_ERROR_BOUND).
+
+    Per output: area = a0 + u (a1 + u a2) + v (b1 + v b2), moment = m0 + u (m1 + u (m2 + u m3))
+    + v (n1 + v (n2 + v n3)); the tuple (a0 a1 a2 b1 b2 m0 m1 m2 m3 n1 n2 n3) of dKp, then dKd's.
     """
 
-    STRIDE = 13
+    #: interior points of each triangle (barycentric, of its three vertices): 10 to solve (7
+    #: unknowns at most), 15 to check
+    _SOLVE = np.array([(a, b, 6 - a - b) for a in range(1, 6) for b in range(1, 6 - a)]) / 6.0
+    _CHECK = np.array([(a, b, 7 - a - b) for a in range(1, 7) for b in range(1, 7 - a)]) / 7.0
+    #: vertices (u, v) of the two triangles of a main and of an anti-diagonal unit square
+    _VERTICES = {(True, 0): ((0, 0), (1, 0), (1, 1)), (True, 1): ((0, 0), (0, 1), (1, 1)),
+                 (False, 0): ((0, 0), (1, 0), (0, 1)), (False, 1): ((1, 0), (0, 1), (1, 1))}
 
-    def __init__(self, system: PaperFuzzySystem, per_unit: int = TABLE_PER_UNIT):
-        self.per_unit = n = int(per_unit)
-        cells = int(2 * INPUT_RANGE) * n
-        axis = np.linspace(-INPUT_RANGE, INPUT_RANGE, cells + 1)
-        e, ec = np.meshgrid(axis, axis, indexing='ij')
-        nodes = np.stack(system.infer(e, ec), axis=-1)                   # (cells+1)^2 x 2
-        f00, f10, f01, f11 = nodes[:-1, :-1], nodes[1:, :-1], nodes[:-1, 1:], nodes[1:, 1:]
-        i = np.arange(cells) // n
-        main = ((i[:, None] + i[None, :]) % 2 == 0)[..., None]          # (cells, cells, 1)
-        # triangles (u, v): main (0,0) (1,0) (1,1) and (0,0) (0,1) (1,1), else (0,0) (1,0)
-        # (0,1) and (1,0) (0,1) (1,1)
-        first = (f00, f10 - f00, np.where(main, f11 - f10, f01 - f00))
-        second = (np.where(main, f00, f01 + f10 - f11), f11 - f01,
-                  np.where(main, f01 - f00, f11 - f10))
-        planes = [np.stack(tri, axis=-1).reshape(cells, cells, 6) for tri in (first, second)]
-        flat = np.concatenate([main.astype(float)] + planes, axis=-1)   # (cells, cells, 13)
-        # array('d'): indexing gives Python floats without numpy's per-element overhead
-        self._flat = array('d', flat.ravel().tolist())
-        self._cells = cells
-        self._scale = float(n)
-        self._offset = INPUT_RANGE * n
+    def __init__(self, system: PaperFuzzySystem):
+        units = int(2 * INPUT_RANGE)
+        self._units = units
+        main = [(i + j) % 2 == 0 for i in range(units) for j in range(units)]
+        tris = [None] * (2 * units * units)
+        for (is_main, second), verts in self._VERTICES.items():
+            verts = np.array(verts, dtype=float)
+            cells = [c for c in range(units * units) if main[c] == is_main]
+            origin = np.array([(c // units, c % units) for c in cells], dtype=float) - INPUT_RANGE
+            solve, check = self._SOLVE @ verts, self._CHECK @ verts       # (10, 2), (15, 2)
+            coef = self._solve(system, origin, solve)                       # (cells, 24)
+            self._check(system, origin, check, coef)
+            for c, row in zip(cells, coef.tolist()):
+                tris[2 * c + second] = tuple(row)
+        self._main = main
+        self._tris = tris
+
+    #: the monomials of the area (5) and of the moment (7), and where each goes in _monomials
+    _AREA = (0, 1, 2, 4, 5)          # 1, u, u^2, v, v^2
+    _MOMENT = (0, 1, 2, 3, 4, 5, 6)  # 1, u, u^2, u^3, v, v^2, v^3
+
+    @staticmethod
+    def _monomials(uv) -> np.ndarray:
+        """1, u, u^2, u^3, v, v^2, v^3 of local points (n, 2): (n, 7)."""
+        u, v = uv[..., 0], uv[..., 1]
+        return np.stack([np.ones_like(u), u, u * u, u * u * u, v, v * v, v * v * v], axis=-1)
+
+    @classmethod
+    def _solve(cls, system, origin, local) -> np.ndarray:
+        """(cells, 24) coefficients from the exact area and moment at the local points."""
+        x = cls._monomials(local)                                         # (10, 7)
+        am = system.aggregate(*_points(origin, local))                    # (cells * 10 * 2, 2)
+        am = am.reshape(len(origin), len(local), 2, 2)                    # cell, point, out, a/m
+        area, moment = (np.linalg.pinv(x[:, idx]) for idx in (cls._AREA, cls._MOMENT))
+        return np.concatenate([part for out in range(2) for part in
+                               (am[:, :, out, 0] @ area.T, am[:, :, out, 1] @ moment.T)], axis=1)
+
+    @classmethod
+    def _check(cls, system, origin, local, coef) -> None:
+        """Check the polynomials against the exact area and moment elsewhere in the triangles."""
+        x = cls._monomials(local)                                         # (15, 7)
+        am = system.aggregate(*_points(origin, local)).reshape(len(origin), len(local), 2, 2)
+        for out in range(2):
+            c = coef[:, 12 * out:12 * out + 12]
+            for k, (cols, idx) in enumerate(((slice(0, 5), cls._AREA),
+                                             (slice(5, 12), cls._MOMENT))):
+                fit = c[:, cols] @ x[:, idx].T
+                if not np.all(np.abs(fit - am[:, :, out, k]) <= 1e-12 * (1 + np.abs(fit))):
+                    raise ValueError('fuzzy table: the surface is not of its closed form on the '
+                                     'unit triangles (sets not evenly spaced?)')
 
     def lookup(self, e, ec, ke, kec):
         """
@@ -243,35 +297,79 @@ class FuzzyTable:
         Sequences of floats, one per point (E and EC saturate at the universe's ends, as the
         inference's inputs do).
         """
-        flat, cells, stride = self._flat, self._cells, self.STRIDE
-        top, scale, offset = float(cells), self._scale, self._offset
         dkp, dkd = [], []
         for x, y, kx, ky in zip(e, ec, ke, kec):
-            u = (x * kx) * scale + offset
-            v = (y * ky) * scale + offset
-            if not u > 0.0:                 # below the universe, or NaN: never raise in a loop
+            a0, a1, a2, b1, b2, m0, m1, m2, m3, n1, n2, n3, \
+                c0, c1, c2, d1, d2, p0, p1, p2, p3, r1, r2, r3, u, v = \
+                self._coefficients(x * kx, y * ky)
+            dkp.append((m0 + u * (m1 + u * (m2 + u * m3)) + v * (n1 + v * (n2 + v * n3)))
+                       / (a0 + u * (a1 + u * a2) + v * (b1 + v * b2)))
+            dkd.append((p0 + u * (p1 + u * (p2 + u * p3)) + v * (r1 + v * (r2 + v * r3)))
+                       / (c0 + u * (c1 + u * c2) + v * (d1 + v * d2)))
+        return dkp, dkd
+
+    def _coefficients(self, x, y):
+        """Return the triangle's 24 coefficients and (u, v) of the point E = x, EC = y."""
+        top = INPUT_RANGE
+        u, v = x + top, y + top
+        last = self._units - 1
+        if not u > 0.0:                 # below the universe, or NaN: never raise in a loop
+            i, u = 0, 0.0
+        elif u >= 2.0 * top:
+            i, u = last, 1.0
+        else:
+            i = int(u)
+            u -= i
+        if not v > 0.0:
+            j, v = 0, 0.0
+        elif v >= 2.0 * top:
+            j, v = last, 1.0
+        else:
+            j = int(v)
+            v -= j
+        c = i * self._units + j
+        c += c + ((u < v) if self._main[c] else (u + v > 1.0))
+        return self._tris[c] + (u, v)
+
+    def gains(self, e, ec, ke, kec, kp, sp, kd, sd):
+        """
+        Return lists Kmp = kp + sp dKp, Kmd = kd + sd dKd (each >= 0) at E = ke e, EC = kec ec.
+
+        FuzzyTuner.gain_lists' gains in one pass (the same operations as lookup, then as the
+        tuner's): the control loop's form. The coefficient tuples and the saturation are
+        lookup's (_coefficients), inlined: a call per joint costs as much as the arithmetic.
+        """
+        tris, main, units = self._tris, self._main, self._units
+        top, span, last = INPUT_RANGE, 2.0 * INPUT_RANGE, self._units - 1
+        kmp, kmd = [], []
+        for x, y, kx, ky, p, s_p, d, s_d in zip(e, ec, ke, kec, kp, sp, kd, sd):
+            u = x * kx + top
+            v = y * ky + top
+            if not u > 0.0:
                 i, u = 0, 0.0
-            elif u >= top:
-                i, u = cells - 1, 1.0
+            elif u >= span:
+                i, u = last, 1.0
             else:
                 i = int(u)
                 u -= i
             if not v > 0.0:
                 j, v = 0, 0.0
-            elif v >= top:
-                j, v = cells - 1, 1.0
+            elif v >= span:
+                j, v = last, 1.0
             else:
                 j = int(v)
                 v -= j
-            k = (i * cells + j) * stride + 1
-            if flat[k - 1]:
-                if u < v:
-                    k += 6
-            elif u + v > 1.0:
-                k += 6
-            dkp.append(flat[k] + u * flat[k + 1] + v * flat[k + 2])
-            dkd.append(flat[k + 3] + u * flat[k + 4] + v * flat[k + 5])
-        return dkp, dkd
+            c = i * units + j
+            c += c + ((u < v) if main[c] else (u + v > 1.0))
+            a0, a1, a2, b1, b2, m0, m1, m2, m3, n1, n2, n3, \
+                c0, c1, c2, d1, d2, p0, p1, p2, p3, r1, r2, r3 = tris[c]
+            g = p + s_p * ((m0 + u * (m1 + u * (m2 + u * m3)) + v * (n1 + v * (n2 + v * n3)))
+                           / (a0 + u * (a1 + u * a2) + v * (b1 + v * b2)))
+            kmp.append(g if g > 0.0 else 0.0)
+            g = d + s_d * ((p0 + u * (p1 + u * (p2 + u * p3)) + v * (r1 + v * (r2 + v * r3)))
+                           / (c0 + u * (c1 + u * c2) + v * (d1 + v * d2)))
+            kmd.append(g if g > 0.0 else 0.0)
+        return kmp, kmd
 
     def infer(self, e, ec):
         """As PaperFuzzySystem.infer (arrays of one shape, fuzzy units), from the table."""
@@ -283,3 +381,9 @@ class FuzzyTable:
         ones = [1.0] * len(e)
         dkp, dkd = self.lookup(e, ec, ones, ones)
         return np.array(dkp).reshape(shape), np.array(dkd).reshape(shape)
+
+
+def _points(origin, local):
+    """E, EC of every local point (n, 2) in every unit square at origin (cells, 2): flat."""
+    pts = origin[:, None, :] + local[None, :, :]
+    return pts[..., 0].ravel(), pts[..., 1].ravel()

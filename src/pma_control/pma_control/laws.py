@@ -61,6 +61,20 @@ def _floats(x):
     return x.tolist() if isinstance(x, np.ndarray) else x
 
 
+def ctc_acceleration(qdd_d, e, e_dot, kp, kd, ki=None, integral=None) -> list:
+    """
+    Eq. 20's acceleration u = qdd_d + Kd e' + Kp e (+ Ki int(e)): tau = M(q) u + h(q, qd).
+
+    Lists of floats in and out (arrays are taken too). The control step gives u to Pinocchio's
+    RNEA, which returns M(q) u + h(q, qd) in one call.
+    """
+    if ki is None:
+        return [a + b * c + d * f for a, b, c, d, f in zip(*map(_floats, (qdd_d, kd, e_dot, kp,
+                                                                           e)))]
+    return [a + b * c + d * f + g * h for a, b, c, d, f, g, h in zip(
+        *map(_floats, (qdd_d, kd, e_dot, kp, e, ki, integral)))]
+
+
 def ctc_torque(mass, bias, qdd_d, e, e_dot, kp, kd, ki=None, integral=None) -> list:
     """
     Eq. 20: tau = M(q) (qdd_d + Kd e' + Kp e) + h(q, qd), e = q_d - q, gains per joint.
@@ -69,11 +83,7 @@ def ctc_torque(mass, bias, qdd_d, e, e_dot, kp, kd, ki=None, integral=None) -> l
     paper). Arrays or lists of floats in, a list of floats out: the control loop's form (a numpy
     call costs more than this arithmetic on six joints).
     """
-    qdd_d, e, e_dot, kp, kd = map(_floats, (qdd_d, e, e_dot, kp, kd))
-    u = [a + b * c + d * f for a, b, c, d, f in zip(qdd_d, kd, e_dot, kp, e)]
-    if ki is not None:
-        u = [x + g * h for x, g, h in zip(u, _floats(ki), _floats(integral))]
-    u0, u1, u2, u3, u4, u5 = u
+    u0, u1, u2, u3, u4, u5 = ctc_acceleration(qdd_d, e, e_dot, kp, kd, ki, integral)
     return [m0 * u0 + m1 * u1 + m2 * u2 + m3 * u3 + m4 * u4 + m5 * u5 + b
             for (m0, m1, m2, m3, m4, m5), b in zip(_floats(mass), _floats(bias))]
 
@@ -102,16 +112,16 @@ class FuzzyTuner:
     """
     Eq. 23-24 for all joints at once: (e, e') -> (Kmp, Kmd).
 
-    The fuzzy outputs come from the exact inference, or with exact=False from the system's
-    lookup table (fuzzy.FuzzyTable: within TABLE_ERROR_BOUND fuzzy units of the exact
-    inference, 0.25 % of a base gain; about six times faster on the project's machine). The
-    exact inference is the default: on the calibrated benchmark plant with a sharper Coulomb
-    friction (pma_bringup test_paper_bar.py) the table's differences moved the worst joint's
-    error from 0.279 to 0.496 deg, past the paper's bar.
+    The fuzzy outputs come from the system's table (fuzzy.FuzzyTable, the default: the
+    inference in closed form per triangle of the (E, EC) plane, within TABLE_ERROR_BOUND =
+    1e-12 fuzzy units of it, rounding), or with exact=True from the inference itself (numpy,
+    about ten times slower on six joints). An earlier table that interpolated linearly (errors
+    up to 0.025 fuzzy units) moved the calibrated benchmark plant's worst joint from 0.279 to
+    0.496 deg (pma_bringup test_paper_bar.py); this one gives the same figures as the inference.
     """
 
     def __init__(self, factors: FuzzyFactors, system: PaperFuzzySystem = None,
-                 exact: bool = True):
+                 exact: bool = False):
         self.factors = factors
         self.system = system or PaperFuzzySystem()
         self.table = None if exact else self.system.table()
@@ -134,6 +144,12 @@ class FuzzyTuner:
         kmd = [g if (g := k + s * u) > 0.0 else 0.0 for k, s, u in zip(kd, self._sd, ud)]
         return kmp, kmd, up, ud
 
+    def gain_pair(self, e, e_dot, kp, kd):
+        """Return gain_lists' Kmp, Kmd (the same values): in one pass with the table."""
+        if self.table is not None:
+            return self.table.gains(e, e_dot, self._ke, self._kec, kp, self._sp, kd, self._sd)
+        return self.gain_lists(e, e_dot, kp, kd)[:2]
+
     def gains(self, e, e_dot, kp, kd):
         """
         Adapted gains and the fuzzy outputs that gave them, as arrays.
@@ -149,7 +165,7 @@ def fuzzy_torque(mass, bias, qdd_d, e, e_dot, kp, kd, tuner: FuzzyTuner, ki=None
                  integral=None):
     """Eq. 25 with Eq. 23-24: returns (tau, Kmp, Kmd), lists of floats."""
     e, e_dot, kp, kd = map(_floats, (e, e_dot, kp, kd))
-    kmp, kmd, _, _ = tuner.gain_lists(e, e_dot, kp, kd)
+    kmp, kmd = tuner.gain_pair(e, e_dot, kp, kd)
     return ctc_torque(mass, bias, qdd_d, e, e_dot, kmp, kmd, ki, integral), kmp, kmd
 
 
@@ -340,3 +356,32 @@ class LagCompensator:
             self._z = [zi + a_f * d for zi, d in zip(self._z, steps)]
         self._t = t
         return self._y
+
+    def apply_clamped(self, t: float, x, top) -> list:
+        """
+        Return apply(t, x) clamped to [0, top] per element (NaN stays NaN), as a new list.
+
+        The filter's state is apply's. One pass over the elements on a step of the usual
+        kind (the same operations as apply's, then the clamp's).
+        """
+        if self.lag_s == 0.0 or t == self._t or self._t is None or t < self._t \
+                or t - self._t > self.reset_after_s:
+            return [0.0 if v < 0.0 else hi if v > hi else v
+                    for v, hi in zip(self.apply(t, x), top)]
+        dt = t - self._t
+        if dt != self._dt:
+            self._dt = dt
+            self._a_f = -math.expm1(-dt / self.filter_s)
+            self._gain = self._a_f / -math.expm1(-dt / self.lag_s)
+        gain, a_f = self._gain, self._a_f
+        if isinstance(x, np.ndarray):
+            x = x.tolist()
+        y, z, out = [], [], []
+        for xi, zi, hi in zip(x, self._z, top):
+            d = xi - zi
+            v = zi + gain * d
+            y.append(v)
+            z.append(zi + a_f * d)
+            out.append(0.0 if v < 0.0 else hi if v > hi else v)
+        self._y, self._z, self._t = y, z, t
+        return out

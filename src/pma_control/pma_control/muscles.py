@@ -17,6 +17,13 @@ goes through TonduLopez.pressure itself.
 test_muscles.py checks every output against ShoulderModel's methods and the law, bit for bit
 where the operations are the same.
 
+The control step calls `evaluate_step`: the same geometry (ShoulderModel.muscle_geometry_lists'
+operations, on constants taken once from the same parameters), contractions, shape and F_max in
+one pass per hinge, with what the allocation then needs of the torque map A_h: its Gram matrix
+A_h A_h^T and the torque A_h F_target of the allocation's target tensions, summed in the muscles'
+order as sum() does (so the allocation's results are the same to the last bit). One pass saves
+the interpreter's overhead of a dozen list passes and builtin calls per hinge.
+
 A rig's muscles pull somewhat more or less than the published law (the benchmark plant's by
 10 % less): `set_force_scale` multiplies each muscle's law by its calibrated scale (pma_control
 calibration.py), so F_max, the allocation's bounds and the pressures of a tension all follow.
@@ -26,6 +33,8 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
+
+_sqrt, _cos, _sin = math.sqrt, math.cos, math.sin
 
 
 @dataclass
@@ -71,7 +80,25 @@ class MuscleEvaluator:
         inv_l0 = 1.0 / model.nominal_length
         self._contraction = list(zip(((model.nominal_length + model.connector_length)
                                       * inv_l0).tolist(), inv_l0.tolist()))
+        # ShoulderModel._build_attachments' constants from the same parameters: (x, k) per
+        # muscle, d = R x + k the attachment vector (x the moving attachment, k the hinge centre
+        # minus the fixed one)
+        self._attachments = [
+            (*m.insertion_m.tolist(), *(centre - m.origin_m).tolist())
+            for sl, centre in zip(self.hinge_slices, (params.hinge1_m, params.hinge2_m))
+            for m in params.muscles[sl]]
         self.force_scale = None           # None: the published law; else (n,) per muscle
+
+    @property
+    def force_scale(self):
+        """None (the published law) or (n,) per-muscle multipliers; set_force_scale checks."""
+        return self._force_scale
+
+    @force_scale.setter
+    def force_scale(self, scale) -> None:
+        # evaluate_step's constants follow whatever sets it (ControllerCore restores it)
+        self._force_scale = scale
+        self._build_step_constants()
 
     def set_force_scale(self, scale) -> None:
         """Per-muscle multiplier of the force law (n values > 0, finite); all ones: None."""
@@ -80,6 +107,16 @@ class MuscleEvaluator:
             raise ValueError(f'muscle force scale must be {self.n} finite values > 0, got '
                              f'{scale.tolist()!r}')
         self.force_scale = None if np.all(scale == 1.0) else scale
+
+    def _build_step_constants(self) -> None:
+        """Per hinge, per muscle: evaluate_step's constants (geometry, contraction, law)."""
+        scale = [1.0] * self.n if self._force_scale is None else \
+            np.asarray(self._force_scale, dtype=float).tolist()
+        # per muscle: x (3), k (3), base, 1 / L0, the law's a k b area zero, scale, p_max
+        rows = [(*att, base, inv, *law, sc, p) for att, (base, inv), law, sc, p in zip(
+            self._attachments, self._contraction, self._constants, scale, self._p_max)]
+        # a scale of 1.0 multiplies exactly: the unscaled law's values to the last bit
+        self._step_constants = [rows[sl] for sl in self.hinge_slices]
 
     def evaluate(self, q) -> MuscleState:
         """q: 6 finite joint angles (rad), validated by the caller."""
@@ -100,6 +137,74 @@ class MuscleEvaluator:
         eps = [base - length * inv for length, (base, inv) in zip(lengths, self._contraction)]
         shape = self.shape_list(eps)
         return lengths, blocks, eps, [p * f for p, f in zip(self._p_max, shape)], shape
+
+    def evaluate_step(self, q, target):
+        """
+        Evaluate the control step's quantities in one pass per hinge, on lists of floats.
+
+        q: 6 joint angles; target: the allocation's target tensions (10). Returns (A_1, A_2)
+        as rows, contractions, F_max and shape (the values of evaluate_lists), and per hinge
+        (G00, G01, G02, G11, G12, G22, T0, T1, T2): G = A_h A_h^T (upper triangle), T = A_h
+        target_h, each sum in the muscles' order.
+        """
+        a1, b1, c1, a2, b2, c2 = q
+        k = self._split
+        rows1, eps1, fmax1, shape1, gram1 = self._hinge_step(a1, b1, c1, self._step_constants[0],
+                                                             target[:k])
+        rows2, eps2, fmax2, shape2, gram2 = self._hinge_step(a2, b2, c2, self._step_constants[1],
+                                                             target[k:])
+        return (rows1, rows2), eps1 + eps2, fmax1 + fmax2, shape1 + shape2, (gram1, gram2)
+
+    @staticmethod
+    def _hinge_step(a, b, c, constants, target):
+        """evaluate_step for one hinge at Euler angles a, b, c (X-Y-Z)."""
+        # pma_description.model._rotation_and_axes: R = Rx(a) Ry(b) Rz(c) and the joint axes
+        ca, sa, cb, sb, cc, sc = _cos(a), _sin(a), _cos(b), _sin(b), _cos(c), _sin(c)
+        r00, r01, r02 = cb * cc, -cb * sc, sb
+        r10, r11, r12 = ca * sc + sa * sb * cc, ca * cc - sa * sb * sc, -sa * cb
+        r20, r21, r22 = sa * sc - ca * sb * cc, sa * cc + ca * sb * sc, ca * cb
+        wb1, wb2, wc0, wc1, wc2 = ca, sa, sb, -sa * cb, ca * cb
+        alpha, beta, gamma, eps, f_max, shape = [], [], [], [], [], []
+        g00 = g01 = g02 = g11 = g12 = g22 = t0 = t1 = t2 = 0.0
+        for (x0, x1, x2, k0, k1, k2, base, inv, la, lk, lb, area, zero, scale, p_max), f in zip(
+                constants, target):
+            # ShoulderModel.muscle_geometry_lists, operation for operation
+            p0 = r00 * x0 + r01 * x1 + r02 * x2
+            p1 = r10 * x0 + r11 * x1 + r12 * x2
+            p2 = r20 * x0 + r21 * x1 + r22 * x2
+            d0, d1, d2 = p0 + k0, p1 + k1, p2 + k2
+            length = _sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            m0 = (k1 * p2 - k2 * p1) / length
+            m1 = (k2 * p0 - k0 * p2) / length
+            m2 = (k0 * p1 - k1 * p0) / length
+            v1 = wb1 * m1 + wb2 * m2
+            v2 = wc0 * m0 + wc1 * m1 + wc2 * m2
+            alpha.append(m0)
+            beta.append(v1)
+            gamma.append(v2)
+            # contraction (contractions_from_lengths) and the law's shape (shape_list)
+            e = base - length * inv
+            eps.append(e)
+            if e < zero:
+                w = 1.0 - lk * e
+                bracket = la * (w * w) - lb
+                s = area * (bracket if bracket > 0.0 else 0.0) * scale
+            else:
+                s = 0.0
+            shape.append(s)
+            f_max.append(p_max * s)
+            # the allocation's sums (ActiveSetQP._dual_free)
+            g00 += m0 * m0
+            g01 += m0 * v1
+            g02 += m0 * v2
+            g11 += v1 * v1
+            g12 += v1 * v2
+            g22 += v2 * v2
+            t0 += m0 * f
+            t1 += v1 * f
+            t2 += v2 * f
+        return ((alpha, beta, gamma), eps, f_max, shape,
+                (g00, g01, g02, g11, g12, g22, t0, t1, t2))
 
     def geometry(self, q):
         """ShoulderModel.muscle_geometry_lists: (lengths, (A_1, A_2)) as floats."""
@@ -141,8 +246,11 @@ class MuscleEvaluator:
         # every muscle can pull and every tension is finite (NaN fails either; or sums beyond
         # 1e308)
         if min(shape) > 0.0 and math.isfinite(sum(shape) + sum(tensions)):
-            return [0.0 if (x := f / s) < 0.0 else p if x > p else x
-                    for f, s, p in zip(tensions, shape, self._p_max)]
+            out = []                        # (a loop: cheaper than a comprehension here)
+            for f, s, p in zip(tensions, shape, self._p_max):
+                x = f / s
+                out.append(0.0 if x < 0.0 else p if x > p else x)
+            return out
         tensions = np.array(tensions)
         eps = np.array(eps)
         if self.force_scale is not None:           # the law's pressure of the unscaled force

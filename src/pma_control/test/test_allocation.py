@@ -161,3 +161,64 @@ def test_one_hinge_alone_and_through_proxsuite(model, evaluator, rng):
 def test_unknown_solver_is_named(model, evaluator):
     with pytest.raises(ValueError, match='osqp'):
         _allocator(model, evaluator, 'osqp')
+
+
+def _step_inputs(model, evaluator, alloc, q, tau):
+    """allocate_lists' arguments as the control step makes them (MuscleEvaluator.evaluate_step)."""
+    blocks, _, f_max, _, grams = evaluator.evaluate_step(q.tolist(), alloc._f_pre)
+    return tau.tolist(), blocks, f_max, grams
+
+
+@pytest.mark.parametrize('solver', MuscleAllocator.SOLVERS)
+def test_the_steps_sums_give_the_same_allocation_to_the_last_bit(model, evaluator, rng, solver):
+    """
+    With evaluate_step's sums (grams) the allocation is the one without, bit for bit.
+
+    Along random steps (reachable, saturated, pinned muscles), each allocator warm-started from
+    its own previous working sets.
+    """
+    with_sums, without = (_allocator(model, evaluator, solver) for _ in range(2))
+    lim = model.params.joint_limit_rad
+    for k in range(300):
+        q = rng.uniform(-lim, lim, 6)
+        tau = rng.normal(size=6) * (0.3 if k % 3 else 4.0)
+        args = _step_inputs(model, evaluator, with_sums, q, tau)
+        if k % 50 == 7:
+            args[2][1] = 5.0                    # below F_min: pinned at its F_max
+        a = with_sums.allocate_lists(*args)
+        b = without.allocate_lists(*args[:3])
+        np.testing.assert_array_equal(a.tensions, b.tensions)
+        np.testing.assert_array_equal(a.residual, b.residual)
+        assert a.saturated == b.saturated and a.converged == b.converged
+        assert [q.state for q in with_sums.qps] == [q.state for q in without.qps]
+
+
+def test_any_previous_working_set_gives_the_cold_solution(model, evaluator, rng):
+    """
+    Warm starts from any working set (the previous step's) end at the cold solve's solution.
+
+    Random working sets before each solve, with and without the step's sums: the exact QP's
+    solution (to rounding of the sums' order: 1e-9 N, 1e-7 N where a saturated hinge solves a
+    nearly singular block), and a residual tau - A F.
+    """
+    alloc = _allocator(model, evaluator, 'active_set')
+    eps = [penalty_eps(b) for b in evaluator.evaluate(np.zeros(6)).torque_maps]
+    lim = model.params.joint_limit_rad
+    for k in range(300):
+        q = rng.uniform(-lim, lim, 6)
+        tau = rng.normal(size=6) * (0.3 if k % 2 else 3.0)
+        st = evaluator.evaluate(q)
+        lower, upper = alloc.bounds(st.f_max)
+        for qp in alloc.qps:
+            qp.state = rng.integers(-1, 2, qp.n).tolist()
+        args = _step_inputs(model, evaluator, alloc, q, tau)
+        res = alloc.allocate_lists(*(args if k % 2 else args[:3]))
+        for h, sl in enumerate(evaluator.hinge_slices):
+            cold = ActiveSetQP(sl.stop - sl.start, [eps[h]] * 3).solve(
+                st.torque_maps[h], tau[3 * h:3 * h + 3], lower[sl], upper[sl],
+                np.full(sl.stop - sl.start, F_PRE))
+            assert cold.converged
+            np.testing.assert_allclose(res.tensions[sl], cold.tensions,
+                                       atol=1e-7 if res.saturated[h] else 1e-9)
+        np.testing.assert_allclose(res.residual, tau - st.torque_map @ res.tensions,
+                                   rtol=0, atol=1e-12)

@@ -5,7 +5,7 @@ import time
 
 import numpy as np
 from pma_control import surface
-from pma_control.fuzzy import PaperFuzzySystem, TABLE_ERROR_BOUND, TABLE_KP, TABLE_PER_UNIT
+from pma_control.fuzzy import FuzzyTable, PaperFuzzySystem, TABLE_ERROR_BOUND, TABLE_KP
 import pytest
 
 NAMES = ['NB', 'NM', 'NS', 'ZO', 'PS', 'PM', 'PB']
@@ -159,66 +159,66 @@ def test_surface_cli_reports_an_unwritable_directory(tmp_path, capsys):
 # ------------------------------------------------------------------------------ lookup table
 def _off_grid_points(rng):
     """
-    Return E, EC off the table's grid.
+    Return E, EC all over the universe, at its kinks and beyond it.
 
-    Random, near the sets' peaks and half-way lines (kinks of the surface), near the unit
-    squares' diagonals (kinks inside them), the centroids of the table's triangles (where
-    linear interpolation errs most), dense along the universe's edges, at and beyond them.
+    Random; near the unit lines E, EC = -6, -5, ..., 6 (the sets' peaks and half-way lines,
+    the table's cell edges) and near the unit squares' diagonals (E - EC or E + EC an integer:
+    the kinks inside the squares, the table's triangle edges), on both sides; a grid of 8 x 8
+    points in every unit square (the centroids of both triangles among them); dense along the
+    universe's edges, where the clip levels are small; at and beyond the edges.
     """
-    n = TABLE_PER_UNIT
-    offsets = np.array([1e-9, 1e-6, 1e-3, 0.0123, 0.5 / n])
+    offsets = np.array([0.0, 1e-12, 1e-9, 1e-6, 1e-3, 0.0123, 0.25])
     lines = np.concatenate([k + s * offsets for k in np.arange(-6.0, 7.0) for s in (-1, 1)])
     other = rng.uniform(-6.5, 6.5, lines.size)
-    e = [rng.uniform(-6.5, 6.5, 20000), lines, other]
-    ec = [rng.uniform(-6.5, 6.5, 20000), other, lines]
+    e = [rng.uniform(-6.5, 6.5, 60000), lines, other]
+    ec = [rng.uniform(-6.5, 6.5, 60000), other, lines]
     # diagonals: E - EC or E + EC an integer, off by a little
-    t = rng.uniform(-6.0, 6.0, 4000)
-    k = rng.integers(-5, 6, 4000).astype(float)
-    d = rng.choice(offsets, 4000) * rng.choice([-1.0, 1.0], 4000)
+    t = rng.uniform(-6.0, 6.0, 8000)
+    k = rng.integers(-11, 12, 8000).astype(float)
+    d = rng.choice(offsets, 8000) * rng.choice([-1.0, 1.0], 8000)
     e += [t, t]
     ec += [t - k + d, k - t + d]
-    # centroids of both triangles of every cell: (1/3, 2/3) and (2/3, 1/3) of a cell
-    corner = np.arange(12 * n) / n - 6.0
+    # 8 x 8 points in every unit square, and the centroids of its two triangles
+    corner = np.arange(12) - 6.0
     ci, cj = np.meshgrid(corner, corner, indexing='ij')
-    for a, b in ((1 / 3, 2 / 3), (2 / 3, 1 / 3)):
-        e.append((ci + a / n).ravel())
-        ec.append((cj + b / n).ravel())
-    # 8 x 8 points in every cell of the two rows of cells along each edge of the universe,
-    # where the clip levels are small and the surfaces curve most
-    sub = (np.arange(8) + 0.5) / (8 * n)
-    along = (corner[:, None] + sub).ravel()
-    across = np.concatenate([(corner[:2, None] + sub).ravel(), (corner[-2:, None] + sub).ravel()])
-    ga, gc = np.meshgrid(along, across)
-    e += [ga.ravel(), gc.ravel()]
-    ec += [gc.ravel(), ga.ravel()]
-    edges = np.array([-np.inf, -1e9, -7.0, -6.0 - 1e-9, -6.0 + 1e-9, 6.0 - 1e-9, 6.0 + 1e-9,
-                      7.0, 1e9, np.inf])
+    for a, b in [(1 / 3, 2 / 3), (2 / 3, 1 / 3), (1 / 3, 1 / 3), (2 / 3, 2 / 3)] + \
+            [((i + 0.5) / 8, (j + 0.5) / 8) for i in range(8) for j in range(8)]:
+        e.append((ci + a).ravel())
+        ec.append((cj + b).ravel())
+    # along each edge of the universe, across its first unit
+    along = rng.uniform(-6.0, 6.0, 4000)
+    across = np.concatenate([-6.0 + np.geomspace(1e-9, 1.0, 2000), 6.0 - np.geomspace(1e-9, 1.0,
+                                                                                         2000)])
+    e += [along, across]
+    ec += [across, along]
+    edges = np.array([-np.inf, -1e9, -7.0, -6.0 - 1e-9, -6.0, -6.0 + 1e-9, 6.0 - 1e-9, 6.0,
+                      6.0 + 1e-9, 7.0, 1e9, np.inf])
     ee, ecc = np.meshgrid(edges, np.concatenate([edges, rng.uniform(-6, 6, 10)]))
     e += [ee.ravel(), ecc.ravel()]
     ec += [ecc.ravel(), ee.ravel()]
     return np.concatenate(e), np.concatenate(ec)
 
 
-def test_lookup_table_is_within_its_bound_of_the_exact_inference(fis, rng):
+def test_lookup_table_is_the_inference_to_rounding(fis, rng):
     """
-    Check the lookup table against the exact inference off its grid.
+    Check the table against the exact inference over the whole (E, EC) plane and beyond it.
 
-    The table (linear on kink-aligned triangles, TABLE_PER_UNIT nodes per unit) is within
-    TABLE_ERROR_BOUND = 0.025 fuzzy units for dKd, a tenth of it for dKp, i.e. 0.25 % (0.025 %)
-    of a base gain, which the outputs' 3 units move by 30 %; at its nodes it is the inference.
+    The table evaluates the inference's own closed form per triangle (FuzzyTable): both outputs
+    are within TABLE_ERROR_BOUND = 1e-12 fuzzy units of it (about 1e-13 measured) at about
+    95,000 points, random and at every kind of kink; 1e-12 units is 1e-11 % of a base gain.
     """
     table = fis.table()
     e, ec = _off_grid_points(rng)
+    assert e.size > 90000
     dkp, dkd = table.infer(e, ec)
     ref_kp, ref_kd = fis.infer(e, ec)
+    assert np.max(np.abs(dkp - ref_kp)) <= TABLE_ERROR_BOUND
     assert np.max(np.abs(dkd - ref_kd)) <= TABLE_ERROR_BOUND
-    assert np.max(np.abs(dkp - ref_kp)) <= TABLE_ERROR_BOUND / 10
-    # and it is not loose: the worst points come within 15 % of it
-    assert np.max(np.abs(dkd - ref_kd)) > 0.85 * TABLE_ERROR_BOUND
-    nodes = np.linspace(-6, 6, 12 * TABLE_PER_UNIT + 1)[::7]
+    # and at the unit grid's nodes (every corner of every triangle)
+    nodes = np.linspace(-6, 6, 13)
     ne, nec = np.meshgrid(nodes, nodes)
     np.testing.assert_allclose(np.stack(table.infer(ne, nec)), np.stack(fis.infer(ne, nec)),
-                               rtol=0, atol=1e-12)
+                               rtol=0, atol=TABLE_ERROR_BOUND)
 
 
 def test_lookup_table_keeps_the_rule_cells_and_the_saturation(fis):
@@ -238,6 +238,33 @@ def test_lookup_table_keeps_the_rule_cells_and_the_saturation(fis):
                                                        np.clip(big[::-1], -6, 6))))
 
 
+def test_the_tables_gains_are_its_lookup_through_the_tuners_formula(fis, rng):
+    """FuzzyTable.gains (the control loop's one pass) equals lookup, then k + s u, >= 0."""
+    table = fis.table()
+    for _ in range(200):
+        e, ec = rng.normal(scale=0.02, size=6).tolist(), rng.normal(scale=0.5, size=6).tolist()
+        ke, kec = rng.uniform(0, 400, 6).tolist(), rng.uniform(0, 20, 6).tolist()
+        kp, kd = rng.uniform(0, 1000, 6).tolist(), rng.uniform(0, 100, 6).tolist()
+        sp, sd = rng.uniform(0, 500, 6).tolist(), rng.uniform(0, 50, 6).tolist()
+        up, ud = table.lookup(e, ec, ke, kec)
+        kmp = [max(k + s * u, 0.0) for k, s, u in zip(kp, sp, up)]
+        kmd = [max(k + s * u, 0.0) for k, s, u in zip(kd, sd, ud)]
+        assert table.gains(e, ec, ke, kec, kp, sp, kd, sd) == (kmp, kmd)
+
+
 def test_the_table_is_built_once_per_rule_base(fis):
     assert PaperFuzzySystem().table() is fis.table()
     assert PaperFuzzySystem(table_kd=TABLE_KP).table() is not fis.table()
+
+
+def test_the_table_refuses_a_surface_not_of_its_closed_form(fis, monkeypatch):
+    """A surface with a product of E and EC inside a triangle (not this system's) is refused."""
+    exact = fis.aggregate
+
+    def bent(e, ec):
+        am = exact(e, ec)
+        return am + 1e-3 * np.repeat(np.sin(3 * np.asarray(e)) * np.asarray(ec), 2)[:, None]
+
+    monkeypatch.setattr(fis, 'aggregate', bent)
+    with pytest.raises(ValueError, match='closed form'):
+        FuzzyTable(fis)

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 from pma_control.laws import (
+    ctc_acceleration,
     ctc_torque,
     delayed_margins,
     derive_fuzzy_factors,
@@ -104,23 +105,44 @@ def test_fuzzy_gains_never_go_negative():
 
 def test_fuzzy_tuner_reads_the_table_within_its_bound_of_the_exact_inference(rng):
     """
-    By default the tuner reads the lookup table; exact=True infers exactly.
+    By default the tuner reads the table; exact=True infers exactly.
 
-    Their gains differ by at most TABLE_ERROR_BOUND fuzzy units times the output scale: 0.25 %
-    of a base gain with the default factors.
+    Their fuzzy outputs differ by at most TABLE_ERROR_BOUND (1e-12) fuzzy units, their gains by
+    that times the output scale: rounding. gain_pair (the control step's) gives gain_lists'
+    gains in either mode, to the last bit.
     """
     from pma_control.fuzzy import TABLE_ERROR_BOUND
     kp, kd = np.full(6, 800.0), np.full(6, 68.0)
     f = derive_fuzzy_factors(kp, kd)
-    table, exact = FuzzyTuner(f, exact=False), FuzzyTuner(f)
+    table, exact = FuzzyTuner(f), FuzzyTuner(f, exact=True)
     assert table.table is not None and exact.table is None
     for _ in range(300):
         e, e_dot = rng.normal(scale=0.01, size=6), rng.normal(scale=0.3, size=6)
         a, b = table.gains(e, e_dot, kp, kd), exact.gains(e, e_dot, kp, kd)
         np.testing.assert_allclose(a[2:], b[2:], rtol=0, atol=TABLE_ERROR_BOUND)
-        assert np.all(np.abs(a[0] - b[0]) <= TABLE_ERROR_BOUND * f.sp + 1e-9)
-        assert np.all(np.abs(a[1] - b[1]) <= TABLE_ERROR_BOUND * f.sd + 1e-9)
-        assert np.all(np.abs(a[0] - b[0]) <= 0.0025 * kp + 1e-9)
+        assert np.all(np.abs(a[0] - b[0]) <= TABLE_ERROR_BOUND * f.sp * (1 + 1e-9))
+        assert np.all(np.abs(a[1] - b[1]) <= TABLE_ERROR_BOUND * f.sd * (1 + 1e-9))
+        args = (e.tolist(), e_dot.tolist(), kp.tolist(), kd.tolist())
+        for tuner in (table, exact):
+            assert tuner.gain_pair(*args) == tuple(tuner.gain_lists(*args)[:2])
+
+
+def test_ctc_acceleration_is_the_laws_acceleration(model, rng):
+    """M(q) ctc_acceleration + h(q, qd) (Pinocchio's RNEA, the control step's) is ctc_torque."""
+    import pinocchio as pin
+    pm, pd = model.pinocchio
+    for _ in range(50):
+        q, qd = rng.uniform(-0.2, 0.2, 6), rng.normal(scale=0.3, size=6)
+        qdd_d, e, e_dot = rng.normal(size=6), rng.normal(scale=0.01, size=6), rng.normal(size=6)
+        kp, kd, ki, integral = (rng.uniform(0, 1000, 6), rng.uniform(0, 100, 6),
+                                rng.uniform(0, 1e4, 6), rng.normal(scale=0.01, size=6))
+        u = ctc_acceleration(qdd_d, e, e_dot, kp, kd, ki, integral)
+        tau = ctc_torque(pin.crba(pm, pd, q).copy(), pin.nonLinearEffects(pm, pd, q, qd).copy(),
+                         qdd_d, e, e_dot, kp, kd, ki, integral)
+        np.testing.assert_allclose(pin.rnea(pm, pd, q, qd, np.array(u)), tau, rtol=1e-12,
+                                   atol=1e-12 * np.max(np.abs(tau)))
+        assert ctc_acceleration(qdd_d, e, e_dot, kp, kd) == ctc_acceleration(
+            qdd_d, e, e_dot, kp, kd, np.zeros(6), integral)
 
 
 def test_fuzzy_torque_is_ctc_with_the_tuned_gains():
@@ -266,6 +288,32 @@ def test_lag_compensator_repeats_on_equal_time_and_restarts_after_a_gap():
     assert LagCompensator(0.0, 0.0).apply(0.0, np.array([4.0]))[0] == 4.0
     with pytest.raises(ValueError):
         LagCompensator(0.03, 0.0)
+
+
+def test_lag_compensator_clamped_form_is_apply_then_the_clamp(rng):
+    """
+    apply_clamped (the control step's one pass) is apply, then a clamp to [0, top].
+
+    The same values to the last bit and the same filter state, over steps, repeated stamps,
+    gaps, a clock that goes back, a new start; NaN passes through as the clamp leaves it.
+    """
+    top = rng.uniform(3e5, 6e5, 10).tolist()
+    one, two = LagCompensator(0.03, 0.005), LagCompensator(0.03, 0.005)
+    times = np.cumsum(rng.choice([0.002, 0.002, 0.0021, 0.0, 0.5], 400))
+    times[200:] -= 0.3                                  # the clock goes back once
+    for k, t in enumerate(times):
+        x = rng.uniform(-1e5, 7e5, 10).tolist()
+        if k == 77:
+            x[3] = math.nan
+        if k == 300:
+            one.reset()
+            two.reset()
+        want = [0.0 if v < 0.0 else hi if v > hi else v for v, hi in zip(one.apply(t, x), top)]
+        got = two.apply_clamped(t, x, top)
+        assert np.array_equal(got, want, equal_nan=True)
+        assert np.array_equal(two._y, one._y, equal_nan=True) and two._t == one._t
+    none = LagCompensator(0.0, 0.0)
+    assert none.apply_clamped(0.0, [-1.0, 5.0, 2.0], [3.0] * 3) == [0.0, 3.0, 2.0]
 
 
 def test_lag_compensator_restarts_when_the_clock_goes_back():

@@ -87,3 +87,47 @@ def test_a_force_scale_scales_the_law_and_its_pressures(model):
                 np.full(model.n_muscles, np.nan)):
         with pytest.raises(ValueError, match='force scale'):
             scaled.set_force_scale(bad)
+
+
+def _sums(rows, target):
+    """ActiveSetQP._dual_free's sums: A A^T (upper triangle) and A target, by sum()."""
+    a0, a1, a2 = rows
+
+    def dot(u, v):
+        return sum(x * y for x, y in zip(u, v))
+
+    return (dot(a0, a0), dot(a0, a1), dot(a0, a2), dot(a1, a1), dot(a1, a2), dot(a2, a2),
+            dot(a0, target), dot(a1, target), dot(a2, target))
+
+
+@pytest.mark.parametrize('scaled', [False, True])
+def test_the_steps_one_pass_is_evaluate_lists_to_the_last_bit(model, rng, scaled):
+    """
+    evaluate_step (the control step's) gives evaluate_lists' values, bit for bit.
+
+    Rows, contractions, F_max, shape; and per hinge the allocation's sums (A A^T, A target)
+    as sum() adds them, over and beyond the joint box, with and without a force scale.
+    """
+    ev = MuscleEvaluator(model)
+    if scaled:
+        ev.set_force_scale(rng.uniform(0.6, 1.3, model.n_muscles))
+    lim = model.params.joint_limit_rad
+    k = ev.hinge_slices[0].stop
+    for q in rng.uniform(-1.5 * lim, 1.5 * lim, size=(200, 6)):
+        q = q.tolist()
+        target = rng.uniform(0, 200, model.n_muscles).tolist()
+        blocks, eps, f_max, shape, grams = ev.evaluate_step(q, target)
+        _, blocks0, eps0, f_max0, shape0 = ev.evaluate_lists(q)
+        assert (blocks, eps, f_max, shape) == (blocks0, eps0, f_max0, shape0)
+        assert grams == (_sums(blocks0[0], target[:k]), _sums(blocks0[1], target[k:]))
+
+
+def test_a_restored_force_scale_restores_the_step_constants(model):
+    """ControllerCore.configure puts force_scale back on a refused config: evaluate_step too."""
+    ev, plain = MuscleEvaluator(model), MuscleEvaluator(model)
+    q, target = [0.05] * 6, [60.0] * model.n_muscles
+    old = ev.force_scale
+    ev.set_force_scale(np.full(model.n_muscles, 0.7))
+    assert ev.evaluate_step(q, target)[2] != plain.evaluate_step(q, target)[2]
+    ev.force_scale = old
+    assert ev.evaluate_step(q, target) == plain.evaluate_step(q, target)
