@@ -200,9 +200,8 @@ def load_controller_params(path: str, allowed=None, n_muscles: Optional[int] = N
     check it (allowed: the names it may set, None: any of the controller's; n_muscles: the
     muscle_force_scale's length); errors name the file.
     """
-    from pma_control.config_file import config_from_params, default_params, PARAMS
+    from pma_control.config_file import config_from_params, SCHEMA
     from pma_description.nested import flatten
-    from pma_description.param_spec import check_param
     try:
         with open(path, encoding='utf-8') as f:
             data = yaml.safe_load(f)
@@ -212,17 +211,13 @@ def load_controller_params(path: str, allowed=None, n_muscles: Optional[int] = N
     except (yaml.YAMLError, KeyError, TypeError, AttributeError):
         raise CalibrationInputError(f'{what} {path}: not a controller parameters '
                                     'file (controller: ros__parameters: ...)') from None
-    specs = {s.name: s for s in PARAMS}            # the node's own ranges, one source
-    allowed = set(specs) if allowed is None else set(allowed)
+    allowed = set(SCHEMA.defaults()) if allowed is None else set(allowed)
     unknown = set(flat) - allowed
     if unknown:
         raise CalibrationInputError(f'{what} {path}: unknown keys {sorted(unknown)} '
                                     f'(allowed: {sorted(allowed)})')
-    params = default_params()
-    params.update(flat)
     try:
-        for name, value in flat.items():
-            check_param(specs[name], value)
+        params = SCHEMA.check({**SCHEMA.defaults(), **flat})   # the node's contracts
         config_from_params(params)
         scale = params['muscle_force_scale']
         if n_muscles is not None and len(scale) != n_muscles:
