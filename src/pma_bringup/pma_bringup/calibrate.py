@@ -63,12 +63,13 @@ class RigCalibration:
 
 def calibrate_series(model, q, qd, p, dt: float, commands=None, per_axis: bool = False,
                      velocity_rad_s: Optional[float] = None,
-                     per_muscle: bool = False) -> RigCalibration:
+                     per_muscle: bool = False, threshold: bool = False) -> RigCalibration:
     """Fit a rig calibration to uniform series (q, qd, measured pressures p, commands or None)."""
     from pma_control.calibration import fit_calibration
     from pma_control.valve_identification import fit_valves, ValveIdentificationError
     dynamics = fit_calibration(model, q, qd, p, dt, velocity_rad_s=velocity_rad_s,
-                               per_axis=per_axis, per_muscle=per_muscle)
+                               per_axis=per_axis, per_muscle=per_muscle,
+                               threshold=threshold)
     if commands is None:
         return RigCalibration(dynamics, None, f'no {COMMAND_TOPIC} recorded')
     try:
@@ -188,7 +189,8 @@ def write_calibration(path: str, cal, source: str) -> str:
 #: what a calibration file may set: what pma-calibrate identifies
 CALIBRATION_KEYS = frozenset({
     'friction.coulomb_nm', 'friction.viscous_nm_s_rad', 'friction.velocity_rad_s',
-    'friction.reference_gain', 'muscle_force_scale', 'lag_compensation.valve_lag_s'})
+    'friction.reference_gain', 'muscle_force_scale', 'lag_compensation.valve_lag_s',
+    'muscle_threshold.rest_pa', 'muscle_threshold.per_contraction_pa'})
 
 
 def load_controller_params(path: str, allowed=None, n_muscles: Optional[int] = None,
@@ -235,10 +237,11 @@ def load_calibration_params(path: str, n_muscles: Optional[int] = None) -> Dict[
 
 def calibrate_bag(bag_dir: str, model: ShoulderModel, per_axis: bool = False,
                   velocity_rad_s: Optional[float] = None,
-                  per_muscle: bool = False) -> RigCalibration:
+                  per_muscle: bool = False, threshold: bool = False) -> RigCalibration:
     q, qd, p, dt, commands = read_calibration_series(bag_dir, list(model.joint_names),
                                                      list(model.muscle_names))
-    return calibrate_series(model, q, qd, p, dt, commands, per_axis, velocity_rad_s, per_muscle)
+    return calibrate_series(model, q, qd, p, dt, commands, per_axis, velocity_rad_s, per_muscle,
+                            threshold)
 
 
 def format_calibration(cal, joint_names) -> str:
@@ -256,6 +259,11 @@ def format_calibration(cal, joint_names) -> str:
         lines.insert(1, 'muscle force scale per muscle (standard error): ' + ', '.join(
             f'{k:.3f} ({e:.3f})' for k, e in zip(s['muscle_force_scale'],
                                                 s['muscle_force_scale_std'])))
+    if s.get('threshold_per_hinge_pa') is not None:
+        (r1, r2), (c1, c2) = s['threshold_per_hinge_pa']
+        lines.insert(1, f'threshold pressure per hinge: scapula {r1 / 1e3:.1f} kPa + '
+                        f'{c1 / 1e5:.1f} kPa per % of contraction, humerus {r2 / 1e3:.1f} kPa + '
+                        f'{c2 / 1e5:.1f} kPa per %')
     lines.append(format_valves(s['valves']))
     return '\n'.join(lines)
 
@@ -291,13 +299,16 @@ def main(argv: Optional[List[str]] = None) -> int:
                    help='one force scale per muscle, each with its standard error (the run must '
                         'vary the co-contraction; refused, naming the muscles, if it cannot '
                         'tell them apart); default: one per hinge')
+    p.add_argument('--threshold', action='store_true',
+                   help="also fit each hinge's threshold pressure (at rest and its rise with "
+                        'contraction), below which its muscles pull nothing; per hinge only')
     p.add_argument('--params-file', default='', help='shoulder parameters YAML')
     args = p.parse_args(argv)
     from pma_control.calibration import CalibrationError
     try:
         model = ShoulderModel.load(args.params_file or None)
         cal = calibrate_bag(args.bag, model, args.per_axis, args.velocity_rad_s,
-                            args.per_muscle)
+                            args.per_muscle, args.threshold)
         write_calibration(args.out, cal, os.path.basename(os.path.normpath(args.bag)))
     except (CalibrationInputError, CalibrationError, OSError) as exc:
         print(f'pma-calibrate: error: {exc}', file=sys.stderr)

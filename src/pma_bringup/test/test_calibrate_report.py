@@ -30,3 +30,19 @@ def test_a_per_muscle_calibration_is_reported_and_written_per_muscle(tmp_path):
     path = write_calibration(str(tmp_path / 'cal.yaml'), rig, 'run')
     params = load_calibration_params(path, n_muscles=10)
     np.testing.assert_allclose(params['muscle_force_scale'], np.linspace(0.82, 0.98, 10))
+
+
+def test_a_threshold_calibration_is_reported_and_written_per_muscle(tmp_path):
+    cal = _per_muscle()
+    cal = Calibration(**{**cal.__dict__, 'muscle_scale': None, 'muscle_scale_std': None,
+                         'muscle_scale_inflation': None,
+                         'threshold_rest_pa': np.array([31000.0, 42000.0]),
+                         'threshold_per_contraction_pa': np.array([2.3e6, 1.5e6])})
+    rig = RigCalibration(cal, None, 'no commands recorded')
+    text = format_calibration(rig, JOINT_NAMES)
+    assert ('threshold pressure per hinge: scapula 31.0 kPa + 23.0 kPa per % of contraction, '
+            'humerus 42.0 kPa + 15.0 kPa per %') in text
+    path = write_calibration(str(tmp_path / 'cal.yaml'), rig, 'run')
+    params = load_calibration_params(path, n_muscles=10)
+    assert params['muscle_threshold.rest_pa'] == [31000.0] * 4 + [42000.0] * 6
+    assert params['muscle_threshold.per_contraction_pa'] == [2.3e6] * 4 + [1.5e6] * 6

@@ -78,6 +78,21 @@ controller:
     # Each muscle's force relative to the published force law (muscle order of the shoulder
     # parameters; rig calibration, pma-calibrate)
     muscle_force_scale: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+    excitation:
+      # Amplitude of the co-contraction excitation, a fraction of the pretension that the
+      # allocation's target tensions swing by (each muscle at its own period; the torque is
+      # unchanged); 0: off
+      co_contraction: 0.0
+      # Period of the first muscle's co-contraction swing (s); the others' are longer by an
+      # irrational step, so that no two swing together
+      period_s: 1.3
+    muscle_threshold:
+      # Each muscle's threshold pressure at rest, below which it pulls nothing (Pa, muscle order of
+      # the shoulder parameters; rig calibration, pma-calibrate)
+      rest_pa: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+      # Each muscle's rise of the threshold pressure per unit of contraction (Pa; 1e6 is 10 kPa per
+      # percent)
+      per_contraction_pa: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     # Tension (N) held before a reference and aimed at by the allocation; 0: the shoulder model's
     # pretension_n
     pretension_n: 0.0

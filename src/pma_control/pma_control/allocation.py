@@ -402,13 +402,14 @@ class MuscleAllocator:
                                    [a.tolist() for a in state.torque_maps],
                                    state.f_max.tolist())
 
-    def allocate_lists(self, tau, blocks, f_max, grams=None) -> Allocation:
+    def allocate_lists(self, tau, blocks, f_max, grams=None, target=None) -> Allocation:
         """
         Allocate in the loop form, on lists of floats.
 
         tau (6), each hinge's torque map A_h as its 3 rows, F_max (10); grams: per hinge
-        (A_h A_h^T, A_h F_pre) as MuscleEvaluator.evaluate_step gives them with this
-        allocator's f_pre as the target (ActiveSetQP.solve_lists), or None.
+        (A_h A_h^T, A_h target) as MuscleEvaluator.evaluate_step gives them with the same
+        target (ActiveSetQP.solve_lists), or None. target: the tensions aimed at (10, a list),
+        None: this allocator's f_pre (a co-contraction excitation varies it).
         """
         f_min = self.f_min
         # bounds() on floats
@@ -419,16 +420,16 @@ class MuscleAllocator:
             lo1, lo2 = lower[:self._split], lower[self._split:]
         k = self._split
         tau1, tau2, hi1, hi2 = tau[:3], tau[3:], f_max[:k], f_max[k:]
+        pre1, pre2 = self._f_pre_hinges if target is None else (target[:k], target[k:])
         start1 = start2 = None
         if self.hinges:             # proxsuite finds the working set, the exact QP polishes
             h1, h2 = self.hinges
             start1 = h1.working_set(np.array(blocks[0]), np.array(tau1), np.array(lo1),
-                                    np.array(hi1), self.f_pre[:k])
+                                    np.array(hi1), np.array(pre1))
             start2 = h2.working_set(np.array(blocks[1]), np.array(tau2), np.array(lo2),
-                                    np.array(hi2), self.f_pre[k:])
+                                    np.array(hi2), np.array(pre2))
         gram1, gram2 = (None, None) if grams is None else grams
         qp1, qp2 = self.qps
-        pre1, pre2 = self._f_pre_hinges
         x1, r1, _, ok1 = qp1.solve_lists(blocks[0], tau1, lo1, hi1, pre1, start1, gram1)
         x2, r2, _, ok2 = qp2.solve_lists(blocks[1], tau2, lo2, hi2, pre2, start2, gram2)
         a, b, c = r1

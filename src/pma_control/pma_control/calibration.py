@@ -58,6 +58,9 @@ class Calibration:
     muscle_scale_std: Optional[np.ndarray] = None
     # each scale's variance inflation: how much the run confuses it with the other unknowns
     muscle_scale_inflation: Optional[np.ndarray] = None
+    # threshold: per hinge, the threshold pressure at rest and its rise per contraction (Pa)
+    threshold_rest_pa: Optional[np.ndarray] = None
+    threshold_per_contraction_pa: Optional[np.ndarray] = None
 
     def muscle_force_scale(self) -> List[float]:
         if self.muscle_scale is not None:
@@ -66,10 +69,16 @@ class Calibration:
 
     def controller_params(self) -> Dict[str, object]:
         """Return this calibration's controller parameters (flat names of controller.yaml)."""
-        return {'friction.coulomb_nm': self.friction.coulomb_nm.tolist(),
-                'friction.viscous_nm_s_rad': self.friction.viscous_nm_s_rad.tolist(),
-                'friction.velocity_rad_s': float(self.friction.velocity_rad_s),
-                'muscle_force_scale': self.muscle_force_scale()}
+        out = {'friction.coulomb_nm': self.friction.coulomb_nm.tolist(),
+               'friction.viscous_nm_s_rad': self.friction.viscous_nm_s_rad.tolist(),
+               'friction.velocity_rad_s': float(self.friction.velocity_rad_s),
+               'muscle_force_scale': self.muscle_force_scale()}
+        if self.threshold_rest_pa is not None:
+            out['muscle_threshold.rest_pa'] = [float(self.threshold_rest_pa[h])
+                                               for h in self.muscle_hinge]
+            out['muscle_threshold.per_contraction_pa'] = [
+                float(self.threshold_per_contraction_pa[h]) for h in self.muscle_hinge]
+        return out
 
     def summary(self) -> Dict[str, object]:
         return {**self.controller_params(), 'force_scale_per_hinge': self.force_scale.tolist(),
@@ -80,7 +89,10 @@ class Calibration:
                 'muscle_force_scale_std': (None if self.muscle_scale_std is None
                                            else self.muscle_scale_std.tolist()),
                 'muscle_force_scale_inflation': (None if self.muscle_scale_inflation is None
-                                                 else self.muscle_scale_inflation.tolist())}
+                                                 else self.muscle_scale_inflation.tolist()),
+                'threshold_per_hinge_pa': (None if self.threshold_rest_pa is None else
+                                           [self.threshold_rest_pa.tolist(),
+                                            self.threshold_per_contraction_pa.tolist()])}
 
 
 def savgol_derivative(x: np.ndarray, dt: float, window_s: float) -> np.ndarray:
@@ -108,6 +120,8 @@ def savgol_smooth(x: np.ndarray, dt: float, window_s: float) -> np.ndarray:
 
 #: the smoothing velocities of the Coulomb term tried when none is given (rad/s, log-spaced)
 VELOCITY_GRID_RAD_S = tuple(float(v) for v in 0.002 * np.sqrt(2.0) ** np.arange(11))
+#: the threshold fit's passes at most: each drops the samples where a muscle is below it
+THRESHOLD_PASSES = 6
 #: a joint whose 90th percentile of |qd| stays below this did not move enough to fit (rad/s)
 MOVING_RAD_S = 0.05
 
@@ -115,7 +129,7 @@ MOVING_RAD_S = 0.05
 def fit_calibration(model, q, qd, pressures, dt: float, velocity_rad_s: Optional[float] = None,
                     per_axis: bool = False, window_s: float = 0.05,
                     trim_s: float = 0.1, per_muscle: bool = False,
-                    max_scale_std: float = 0.05) -> Calibration:
+                    max_scale_std: float = 0.05, threshold: bool = False) -> Calibration:
     """
     Fit the calibration to samples q, qd (N, 6) and measured pressures (N, n_muscles) (Pa).
 
@@ -137,6 +151,10 @@ def fit_calibration(model, q, qd, pressures, dt: float, velocity_rad_s: Optional
     synthetic run with 500 Pa of sensor noise and no co-contraction the humerus scales were off
     by 3-8 % at 0.6-1.5 % standard error (inflation 5000-30000), with 20 N of co-contraction by
     1.5 % (inflation 2000-3500; test_calibration.py).
+
+    threshold: also fit each hinge's threshold pressure p_th = t0 + t1 eps (muscles.py), the
+    muscles' force then k shape(eps) (p - p_th): two more unknowns per hinge, k t0 and k t1
+    (>= 0), whose columns are the torques of shape and of shape eps. Per hinge only.
     """
     q, qd, p = (np.asarray(a, dtype=float) for a in (q, qd, pressures))
     n_m = model.n_muscles
@@ -168,20 +186,38 @@ def fit_calibration(model, q, qd, pressures, dt: float, velocity_rad_s: Optional
     pm, pd = model.pinocchio
     need = np.array([pinocchio.rnea(pm, pd, a, b, c) for a, b, c in zip(q, qd, qdd)])
     muscles = MuscleEvaluator(model)
-    # each muscle's torque at the measured pressure, (N, 6, n_muscles)
-    per_muscle_torque = np.empty((q.shape[0], 6, n_m))
+    if threshold and per_muscle:
+        raise CalibrationError('the threshold is fitted per hinge: per_muscle and threshold '
+                               'exclude each other')
+    unit_torque = np.empty((q.shape[0], 6, n_m))       # each muscle's torque per Pa
+    eps = np.empty((q.shape[0], n_m))
     for i in range(q.shape[0]):
         state = muscles.evaluate(q[i])
-        per_muscle_torque[i] = state.torque_map * (p[i] * state.shape)
-    muscle_torque = per_muscle_torque.sum(axis=2)
+        unit_torque[i] = state.torque_map * state.shape
+        eps[i] = state.contractions
+    uncalibrated = (unit_torque * p[:, None, :]).sum(axis=2)     # the published law's torque
     hinge = np.zeros(n_m, dtype=int)
     hinge[model.hinge_slices[1]] = 1
     velocities = VELOCITY_GRID_RAD_S if velocity_rad_s is None else (float(velocity_rad_s),)
-    columns = per_muscle_torque if per_muscle else None
-    fits = [_fit(need, muscle_torque, friction_regressor(q, qd, v0), per_axis,
-                 columns, model.hinge_slices) + (v0,) for v0 in velocities]
-    force_scale, coulomb, viscous, offsets, residual, scales, std, vif, v0 = min(
-        fits, key=lambda f: float(np.sum(f[4] ** 2)))
+    pulls = np.ones_like(p, dtype=bool)       # the muscles above their threshold, per sample
+    for _ in range(THRESHOLD_PASSES if threshold else 1):
+        per_muscle_torque = unit_torque * (p * pulls)[:, None, :]
+        muscle_torque = per_muscle_torque.sum(axis=2)
+        thr = _threshold_columns(unit_torque * pulls[:, None, :], eps, model.hinge_slices) \
+            if threshold else None
+        columns = per_muscle_torque if per_muscle else None
+        fits = [_fit(need, muscle_torque, friction_regressor(q, qd, v0), per_axis,
+                     columns, model.hinge_slices, thr) + (v0,) for v0 in velocities]
+        force_scale, coulomb, viscous, offsets, residual, scales, std, vif, kth, v0 = min(
+            fits, key=lambda f: float(np.sum(f[4] ** 2)))
+        if not threshold:
+            break
+        # a muscle below its threshold pulls nothing: its columns are zero where it is
+        t0, t1 = (kth[hinge, j] / force_scale[hinge] for j in (0, 1))
+        now = p > t0 + t1 * eps
+        if np.array_equal(now, pulls):
+            break
+        pulls, velocities = now, (v0,)
     if per_muscle:
         loose = [f'{model.muscle_names[i]} ({std[i] / scales[i]:.0%})' for i in range(n_m)
                  if not std[i] <= max_scale_std * scales[i]]
@@ -194,29 +230,63 @@ def fit_calibration(model, q, qd, pressures, dt: float, velocity_rad_s: Optional
         mean_p = np.mean(p, axis=0)              # the muscles' weights in the hinge's scale
         force_scale = np.array([np.average(scales[s], weights=mean_p[s])
                                 for s in model.hinge_slices])
-    return Calibration(
+    cal = Calibration(
         force_scale=force_scale, friction=JointFriction(coulomb, viscous, v0),
         offsets_nm=offsets, rms_residual_nm=np.sqrt(np.mean(residual ** 2, axis=0)),
-        rms_uncalibrated_nm=np.sqrt(np.mean((muscle_torque - need) ** 2, axis=0)),
+        rms_uncalibrated_nm=np.sqrt(np.mean((uncalibrated - need) ** 2, axis=0)),
         samples=int(q.shape[0]), muscle_hinge=hinge,
         muscle_scale=scales if per_muscle else None,
         muscle_scale_std=std if per_muscle else None,
-        muscle_scale_inflation=vif if per_muscle else None)
+        muscle_scale_inflation=vif if per_muscle else None,
+        threshold_rest_pa=None if kth is None else kth[:, 0] / force_scale,
+        threshold_per_contraction_pa=None if kth is None else kth[:, 1] / force_scale)
+    _check_in_range(cal, model.muscle_names, threshold)
+    return cal
 
 
-def _fit(need, muscle_torque, y, per_axis: bool, columns=None, hinge_slices=None):
+def _check_in_range(cal: Calibration, muscle_names, threshold: bool) -> None:
+    """Raise CalibrationError naming a fitted value the controller would refuse (its schema)."""
+    from .config_file import SCHEMA
+    for name, values in cal.controller_params().items():
+        lo, hi = SCHEMA.spec(name).range or (-np.inf, np.inf)
+        if not name.startswith('muscle_'):
+            continue
+        bad = [f'{m} {v:.4g}' for m, v in zip(muscle_names, values) if not lo <= v <= hi]
+        if bad:
+            raise CalibrationError(
+                f"the fit's {name} is outside the controller's range [{lo:g}, {hi:g}] "
+                f"({', '.join(bad[:4])}{', ...' if len(bad) > 4 else ''}): the force law"
+                + (' with a threshold' if threshold else '')
+                + " does not describe these muscles at the run's pressures"
+                + ('' if threshold else ' (muscles that pull nothing below a threshold '
+                   'pressure: fit it, pma-calibrate --threshold)'))
+
+
+def _threshold_columns(unit_torque, eps, hinge_slices) -> np.ndarray:
+    """Return the threshold's columns (N, 6, hinge, 2): -sum(A shape), -sum(A shape eps)."""
+    return np.stack([
+        -np.stack([unit_torque[:, :, s].sum(axis=2) for s in hinge_slices], 2),
+        -np.stack([(unit_torque[:, :, s] * eps[:, None, s]).sum(axis=2) for s in hinge_slices],
+                  2)], axis=3)
+
+
+def _fit(need, muscle_torque, y, per_axis: bool, columns=None, hinge_slices=None,
+         threshold=None):
     """
     Bounded least squares per hinge.
 
-    Returns force scale per hinge (2,), c (6,), b (6,), o (6,), the residual, and with
-    `columns` (each muscle's torque, (N, 6, n_muscles)) one scale per muscle and its standard
-    error (else None, None).
+    Returns force scale per hinge (2,), c (6,), b (6,), o (6,), the residual, with
+    `columns` (each muscle's torque, (N, 6, n_muscles)) one scale per muscle, its standard
+    error and inflation (else None, None, None), and with `threshold` (its columns, (N, 6, 2,
+    2)) k t0 and k t1 per hinge (2, 2) (else None).
     """
     from scipy.optimize import lsq_linear
     force_scale, coulomb, viscous = np.ones(2), np.zeros(6), np.zeros(6)
     offsets, residual = np.zeros(6), np.zeros_like(need)
     n = need.shape[0]
-    scales = std = vif = None
+    scales = std = vif = kth = None
+    if threshold is not None:
+        kth = np.zeros((2, 2))
     if columns is not None:
         scales, std = np.ones(columns.shape[2]), np.full(columns.shape[2], np.inf)
         vif = np.full(columns.shape[2], np.inf)
@@ -230,13 +300,17 @@ def _fit(need, muscle_torque, y, per_axis: bool, columns=None, hinge_slices=None
         k_cols = (muscle_torque[:, rows, None] if columns is None
                   else columns[:, rows, hinge_slices[h]])
         nk = k_cols.shape[2]
-        a = np.concatenate([k_cols, -yc, -yb, np.broadcast_to(np.eye(3), (n, 3, 3))],
-                           axis=2).reshape(-1, nk + 2 * m + 3)
+        t_cols = (np.zeros((n, 3, 0)) if threshold is None else threshold[:, rows, h, :])
+        nt = t_cols.shape[2]
+        a = np.concatenate([k_cols, -yc, -yb, np.broadcast_to(np.eye(3), (n, 3, 3)), t_cols],
+                           axis=2).reshape(-1, nk + 2 * m + 3 + nt)
         rhs = need[:, rows].reshape(-1)
-        lo = np.r_[np.full(nk, 1e-3), np.zeros(2 * m), np.full(3, -np.inf)]
+        lo = np.r_[np.full(nk, 1e-3), np.zeros(2 * m), np.full(3, -np.inf), np.zeros(nt)]
         x = lsq_linear(a, rhs, bounds=(lo, np.full(lo.size, np.inf)), method='bvls').x
         coulomb[axes], viscous[axes] = x[nk:nk + m], x[nk + m:nk + 2 * m]
-        offsets[axes] = x[nk + 2 * m:]
+        offsets[axes] = x[nk + 2 * m:nk + 2 * m + 3]
+        if nt:
+            kth[h] = x[nk + 2 * m + 3:]
         res = a @ x - rhs
         residual[:, rows] = res.reshape(-1, 3)
         if columns is None:
@@ -245,7 +319,7 @@ def _fit(need, muscle_torque, y, per_axis: bool, columns=None, hinge_slices=None
             scales[hinge_slices[h]] = x[:nk]
             std[hinge_slices[h]] = _standard_errors(a, res)[:nk]
             vif[hinge_slices[h]] = _inflation(a)[:nk]
-    return force_scale, coulomb, viscous, offsets, residual, scales, std, vif
+    return force_scale, coulomb, viscous, offsets, residual, scales, std, vif, kth
 
 
 def _inflation(a: np.ndarray) -> np.ndarray:

@@ -54,7 +54,11 @@ class ControllerConfig:
     friction_velocity_rad_s: float
     friction_reference_gain: float
     muscle_force_scale: np.ndarray       # (n_muscles,) against the published force law
+    muscle_threshold_rest_pa: np.ndarray             # (n_muscles,) threshold pressure at rest
+    muscle_threshold_per_contraction_pa: np.ndarray  # (n_muscles,) its rise per contraction
     pretension_n: float                  # <= 0: the shoulder model's pretension_n
+    excitation_co_contraction: float     # the target tensions' swing, a fraction (0: off)
+    excitation_period_s: float           # the first muscle's swing period
     allocation_solver: str
 
     @property

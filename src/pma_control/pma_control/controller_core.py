@@ -35,6 +35,7 @@ import numpy as np
 from .allocation import MuscleAllocator
 from .approach import Approach
 from .config_file import ControllerConfig
+from .excitation import angular_frequencies, co_contraction_target
 from .fuzzy import PaperFuzzySystem
 from .laws import ctc_acceleration, FuzzyTuner, LagCompensator
 from .muscles import MuscleEvaluator
@@ -98,9 +99,11 @@ class ControllerCore:
         """Apply a (new) configuration; raises ValueError, leaving the old one, if invalid."""
         config = config.validated()
         pre = config.pretension_n if config.pretension_n > 0 else self.model.params.pretension_n
-        old_scale = self.muscles.force_scale
+        old_scale, old_threshold = self.muscles.force_scale, self.muscles.threshold
         self.muscles.set_force_scale(config.muscle_force_scale)   # raises before changing anything
         try:
+            self.muscles.set_threshold(config.muscle_threshold_rest_pa,
+                                       config.muscle_threshold_per_contraction_pa)
             allocator = MuscleAllocator(self.muscles.hinge_slices,
                                         self.model.params.min_tension_n,
                                         np.full(self.model.n_muscles, float(pre)),
@@ -109,6 +112,7 @@ class ControllerCore:
             compensator = LagCompensator(config.lag_compensation_valve_lag_s,
                                          config.lag_compensation_filter_s)
         except ValueError:
+            self.muscles.set_threshold(*old_threshold)
             self.muscles.force_scale = old_scale
             raise
         self._friction = config.friction if config.friction.active else None
@@ -119,6 +123,8 @@ class ControllerCore:
         self.pretension = float(pre)
         self.tuner = FuzzyTuner(config.factors, self.fuzzy)
         self.allocator = allocator
+        self._swing = angular_frequencies([s.stop - s.start for s in self.muscles.hinge_slices],
+                                          config.excitation_period_s)
 
     def set_reference(self, trajectory: Trajectory, start_time: Optional[float] = None) -> None:
         """Take a new reference; start_time None: it starts at the next step's time."""
@@ -256,8 +262,11 @@ class ControllerCore:
         if not math.isfinite(sum(torque)):          # NaN or inf (or a sum beyond 1e308)
             return self.hold(t, 'non_finite_torque')
         allocator = self.allocator
-        blocks, eps, f_max, shape, grams = self.muscles.evaluate_step(ql, allocator._f_pre)
-        alloc = allocator.allocate_lists(torque, blocks, f_max, grams)
+        target = allocator._f_pre if cfg.excitation_co_contraction == 0.0 else \
+            co_contraction_target(allocator._f_pre, t, cfg.excitation_co_contraction,
+                                  self._swing)
+        blocks, eps, f_max, shape, grams = self.muscles.evaluate_step(ql, target)
+        alloc = allocator.allocate_lists(torque, blocks, f_max, grams, target)
         # the valves' lag is cancelled on what they receive: the pressures
         pressures = self.compensator.apply_clamped(
             t, self.muscles.pressure_list(alloc.tensions.tolist(), eps, shape), self._p_max)

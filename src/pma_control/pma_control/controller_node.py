@@ -94,8 +94,9 @@ class ControllerNode(Node):
         p = parameter_values(self, SCHEMA)
         self.model = ShoulderModel.load(p['params_file'] or None)
         # the muscles (their number and order) come with the shoulder model
+        per_muscle = {q.name for q in SCHEMA.parameters if q.per_element == 'muscle'}
         self._specs = {s.name: s.with_elements(self.model.muscle_names)
-                       if s.name == 'muscle_force_scale' else s for s in SCHEMA.specs()}
+                       if s.name in per_muscle else s for s in SCHEMA.specs()}
         self._validate = make_param_validator(self._specs.values())
         self.add_pre_set_parameters_callback(integers_as_floats(self))
         self.core = ControllerCore(self.model, self._config(p))

@@ -248,6 +248,41 @@ controller:
     per_element: muscle
     validation:
       element_bounds<>: [0.05, 5.0]
+  # the calibration run's: the muscles of a hinge told apart (excitation.py)
+  excitation:
+    co_contraction:
+      type: double
+      default_value: 0.0
+      description: 'Amplitude of the co-contraction excitation, a fraction of the pretension that
+        the allocation''s target tensions swing by (each muscle at its own period; the torque is
+        unchanged); 0: off'
+      validation:
+        bounds<>: [0.0, 0.9]
+    period_s:
+      type: double
+      default_value: 1.3
+      description: Period of the first muscle's co-contraction swing (s); the others' are longer by
+        an irrational step, so that no two swing together
+      validation:
+        bounds<>: [0.1, 60.0]
+  # the published law has no threshold pressure; a rig's muscles do (muscles.py): calibrated
+  muscle_threshold:
+    rest_pa:
+      type: double_array
+      default_value: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+      description: Each muscle's threshold pressure at rest, below which it pulls nothing (Pa, muscle
+        order of the shoulder parameters; rig calibration, pma-calibrate)
+      per_element: muscle
+      validation:
+        element_bounds<>: [0.0, 400000.0]
+    per_contraction_pa:
+      type: double_array
+      default_value: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+      description: Each muscle's rise of the threshold pressure per unit of contraction (Pa; 1e6 is
+        10 kPa per percent)
+      per_element: muscle
+      validation:
+        element_bounds<>: [0.0, 20000000.0]
   # 0: the shoulder model's pretension_n (config/shoulder.yaml)
   pretension_n:
     type: double

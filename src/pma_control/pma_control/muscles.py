@@ -27,6 +27,13 @@ the interpreter's overhead of a dozen list passes and builtin calls per hinge.
 A rig's muscles pull somewhat more or less than the published law (the benchmark plant's by
 10 % less): `set_force_scale` multiplies each muscle's law by its calibrated scale (pma_control
 calibration.py), so F_max, the allocation's bounds and the pressures of a tension all follow.
+
+A muscle's bladder and braid take some pressure before they pull, and more the shorter the
+muscle is (the measured DMSP-10 map: about 30 kPa at rest, 260 kPa at 6.4 % contraction): the
+published law, fitted at 650 kPa, has no such threshold, so at the pretension's 100 kPa it
+promises forces a rig does not give. `set_threshold` takes a calibrated threshold per muscle,
+p_th = t0 + t1 eps (Pa, Pa per unit contraction): F = k shape(eps) (p - p_th), so
+P(F) = F / (k shape) + p_th and F_max = k shape (p_max - p_th). Zero (the default): the law.
 """
 
 from dataclasses import dataclass
@@ -71,7 +78,6 @@ class MuscleEvaluator:
         for i, m in enumerate(params.muscles):
             groups.setdefault(m.type.force_model, []).append(i)
         self._groups = [(law, np.array(idx)) for law, idx in groups.items()]
-        self._single_law = self._groups[0][0] if len(self._groups) == 1 else None
         # per muscle: (a, k, b, area, zero-force contraction), derived by its law itself
         self._constants = [tuple(float(c) for c in (law.a, law.k, law.b, law.area_m2,
                                                     law.zero_force_contraction()))
@@ -87,6 +93,7 @@ class MuscleEvaluator:
             (*m.insertion_m.tolist(), *(centre - m.origin_m).tolist())
             for sl, centre in zip(self.hinge_slices, (params.hinge1_m, params.hinge2_m))
             for m in params.muscles[sl]]
+        self._threshold = ([0.0] * self.n, [0.0] * self.n)    # (t0, t1) per muscle
         self.force_scale = None           # None: the published law; else (n,) per muscle
 
     @property
@@ -108,13 +115,37 @@ class MuscleEvaluator:
                              f'{scale.tolist()!r}')
         self.force_scale = None if np.all(scale == 1.0) else scale
 
+    @property
+    def threshold(self) -> tuple:
+        """(t0, t1): each muscle's threshold pressure p_th = t0 + t1 eps (Pa), as lists."""
+        return self._threshold
+
+    def set_threshold(self, t0, t1) -> None:
+        """Each muscle's threshold pressure at rest t0 (Pa) and its rise per contraction t1."""
+        t0, t1 = (np.asarray(t, dtype=float) for t in (t0, t1))
+        for name, t in (('threshold', t0), ('threshold slope', t1)):
+            if t.shape != (self.n,) or not np.all(np.isfinite(t)) or np.any(t < 0):
+                raise ValueError(f'muscle {name} must be {self.n} finite values >= 0, got '
+                                 f'{t.tolist()!r}')
+        if np.any(t0 >= self.p_max):
+            raise ValueError(f'muscle threshold must be below p_max, got {t0.tolist()!r}')
+        self._threshold = (t0.tolist(), t1.tolist())
+        self._build_step_constants()
+
+    def thresholds(self, eps) -> list:
+        """Each muscle's threshold pressure at contractions eps (Pa, >= 0), as a list."""
+        t0, t1 = self._threshold
+        return [max(a + b * e, 0.0) for a, b, e in zip(t0, t1, eps)]
+
     def _build_step_constants(self) -> None:
         """Per hinge, per muscle: evaluate_step's constants (geometry, contraction, law)."""
         scale = [1.0] * self.n if self._force_scale is None else \
             np.asarray(self._force_scale, dtype=float).tolist()
-        # per muscle: x (3), k (3), base, 1 / L0, the law's a k b area zero, scale, p_max
-        rows = [(*att, base, inv, *law, sc, p) for att, (base, inv), law, sc, p in zip(
-            self._attachments, self._contraction, self._constants, scale, self._p_max)]
+        t0, t1 = self._threshold
+        # per muscle: x (3), k (3), base, 1 / L0, the law's a k b area zero, scale, p_max,
+        # threshold t0 t1
+        rows = [(*att, base, inv, *law, sc, p, a, b) for att, (base, inv), law, sc, p, a, b in zip(
+            self._attachments, self._contraction, self._constants, scale, self._p_max, t0, t1)]
         # a scale of 1.0 multiplies exactly: the unscaled law's values to the last bit
         self._step_constants = [rows[sl] for sl in self.hinge_slices]
 
@@ -136,7 +167,7 @@ class MuscleEvaluator:
         lengths, blocks = self.geometry(q)
         eps = [base - length * inv for length, (base, inv) in zip(lengths, self._contraction)]
         shape = self.shape_list(eps)
-        return lengths, blocks, eps, [p * f for p, f in zip(self._p_max, shape)], shape
+        return lengths, blocks, eps, self.max_force_list(eps, shape), shape
 
     def evaluate_step(self, q, target):
         """
@@ -166,8 +197,8 @@ class MuscleEvaluator:
         wb1, wb2, wc0, wc1, wc2 = ca, sa, sb, -sa * cb, ca * cb
         alpha, beta, gamma, eps, f_max, shape = [], [], [], [], [], []
         g00 = g01 = g02 = g11 = g12 = g22 = t0 = t1 = t2 = 0.0
-        for (x0, x1, x2, k0, k1, k2, base, inv, la, lk, lb, area, zero, scale, p_max), f in zip(
-                constants, target):
+        for (x0, x1, x2, k0, k1, k2, base, inv, la, lk, lb, area, zero, scale, p_max, th0,
+             th1), f in zip(constants, target):
             # ShoulderModel.muscle_geometry_lists, operation for operation
             p0 = r00 * x0 + r01 * x1 + r02 * x2
             p1 = r10 * x0 + r11 * x1 + r12 * x2
@@ -192,7 +223,9 @@ class MuscleEvaluator:
             else:
                 s = 0.0
             shape.append(s)
-            f_max.append(p_max * s)
+            th = th0 + th1 * e                 # the threshold (max_force_list's operations)
+            top = p_max - th if th > 0.0 else p_max
+            f_max.append(top * s if top > 0.0 else 0.0)
             # the allocation's sums (ActiveSetQP._dual_free)
             g00 += m0 * m0
             g01 += m0 * v1
@@ -227,8 +260,13 @@ class MuscleEvaluator:
         scale = self.force_scale
         return out if scale is None else [f * k for f, k in zip(out, scale.tolist())]
 
+    def max_force_list(self, eps, shape) -> list:
+        """F_max at contractions eps, the shape there given: shape (p_max - p_th), as a list."""
+        return [max(p - th, 0.0) * s for p, th, s in zip(self._p_max, self.thresholds(eps), shape)]
+
     def max_forces(self, eps) -> np.ndarray:
-        return self.p_max * self.shape(eps)
+        eps = np.asarray(eps, dtype=float).tolist()
+        return np.array(self.max_force_list(eps, self.shape_list(eps)))
 
     def pressures(self, tensions, eps, shape=None) -> np.ndarray:
         """
@@ -247,19 +285,21 @@ class MuscleEvaluator:
         # 1e308)
         if min(shape) > 0.0 and math.isfinite(sum(shape) + sum(tensions)):
             out = []                        # (a loop: cheaper than a comprehension here)
-            for f, s, p in zip(tensions, shape, self._p_max):
-                x = f / s
+            for f, s, p, t0, t1, e in zip(tensions, shape, self._p_max, *self._threshold, eps):
+                th = t0 + t1 * e
+                x = f / s + (th if th > 0.0 else 0.0)
                 out.append(0.0 if x < 0.0 else p if x > p else x)
             return out
         tensions = np.array(tensions)
         eps = np.array(eps)
         if self.force_scale is not None:           # the law's pressure of the unscaled force
             tensions = tensions / self.force_scale
-        if self._single_law is not None:
-            return self._single_law.pressure(tensions, eps, self.p_max).tolist()
         out = np.empty(self.n)
         for law, idx in self._groups:
             out[idx] = law.pressure(tensions[idx], eps[idx], self.p_max[idx])
+        # above the threshold where the muscle can pull (a slack one's stays the law's)
+        th = np.array(self.thresholds(eps.tolist()))
+        out = np.where(np.array(shape) > 0.0, np.minimum(out + th, self.p_max), out)
         return out.tolist()
 
     def jacobian(self, state: MuscleState) -> np.ndarray:

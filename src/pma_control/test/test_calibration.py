@@ -174,3 +174,42 @@ def test_sensor_noise_does_not_bias_the_hinge_scales(model, truth):
     rng = np.random.default_rng(5)
     cal = fit_calibration(model, q, qd, p + 500.0 * rng.standard_normal(p.shape), DT)
     np.testing.assert_allclose(cal.force_scale, k, rtol=0.02)
+
+
+# ------------------------------------------------------------------ the threshold pressure
+def test_the_threshold_pressure_is_fitted_per_hinge(model, truth):
+    """
+    Check a synthetic rig whose muscles pull k shape (p - t0 - t1 eps) gives k, t0, t1 back.
+
+    Values off any grid; 500 Pa of sensor noise. Measured: k within 1.3 %, t0 within 2.5 %, t1
+    within 0.1 %.
+    """
+    _, friction, offsets = truth
+    k = np.array([0.9] * 4 + [0.85] * 6)
+    q, qd, p = muscle_run(model, k, friction, offsets, 20.0, 500.0)
+    muscles = MuscleEvaluator(model)
+    eps = np.array([muscles.evaluate(x).contractions for x in q])
+    t0, t1 = 31000.0, 2.3e6
+    cal = fit_calibration(model, q, qd, p + t0 + t1 * eps, DT, threshold=True)
+    np.testing.assert_allclose(cal.force_scale, [0.9, 0.85], rtol=0.03)
+    np.testing.assert_allclose(cal.threshold_rest_pa, t0, rtol=0.05)
+    np.testing.assert_allclose(cal.threshold_per_contraction_pa, t1, rtol=0.01)
+    params = cal.controller_params()
+    assert params['muscle_threshold.rest_pa'] == pytest.approx(
+        [cal.threshold_rest_pa[0]] * 4 + [cal.threshold_rest_pa[1]] * 6)
+    assert len(params['muscle_threshold.per_contraction_pa']) == model.n_muscles
+    assert np.all(cal.rms_residual_nm < 0.1 * cal.rms_uncalibrated_nm)
+    # the law without a threshold cannot describe them: refused, naming the remedy
+    with pytest.raises(CalibrationError, match='pma-calibrate --threshold'):
+        fit_calibration(model, q, qd, p + t0 + t1 * eps, DT)
+    with pytest.raises(CalibrationError, match='per hinge'):
+        fit_calibration(model, q, qd, p, DT, threshold=True, per_muscle=True)
+
+
+def test_a_fit_the_controller_would_refuse_is_refused_by_name(model, truth):
+    """Pressures 100x the law's give scales of 0.01, below the controller's 0.05: named."""
+    k, friction, offsets = truth
+    q, qd, p = synthetic_run(model, k, friction, offsets, seconds=4.0)
+    with pytest.raises(CalibrationError, match=r"muscle_force_scale is outside the controller's "
+                                               r'range \[0.05, 5\] \(pma_1 0.00'):
+        fit_calibration(model, q, qd, 100.0 * p, DT, velocity_rad_s=0.016)

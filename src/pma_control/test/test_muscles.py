@@ -89,6 +89,37 @@ def test_a_force_scale_scales_the_law_and_its_pressures(model):
             scaled.set_force_scale(bad)
 
 
+def test_a_threshold_raises_every_pressure_and_lowers_f_max(model):
+    """F = shape (p - p_th): P(F) is the law's plus p_th, F_max is shape (p_max - p_th)."""
+    plain, raised = MuscleEvaluator(model), MuscleEvaluator(model)
+    t0 = np.linspace(1e4, 5e4, model.n_muscles)
+    t1 = np.linspace(1e6, 3e6, model.n_muscles)
+    raised.set_threshold(t0, t1)
+    q = np.full(6, 0.05)
+    a, b = plain.evaluate(q), raised.evaluate(q)
+    th = np.maximum(t0 + t1 * a.contractions, 0.0)
+    np.testing.assert_array_equal(b.shape, a.shape)
+    np.testing.assert_allclose(b.f_max, a.shape * (plain.p_max - th), rtol=1e-12)
+    tensions = np.full(model.n_muscles, 80.0)
+    np.testing.assert_allclose(raised.pressures(tensions, b.contractions, b.shape),
+                               plain.pressures(tensions, a.contractions, a.shape) + th,
+                               rtol=1e-12)
+    # the slow path (a muscle that cannot pull) adds it where the muscle can pull
+    shape = b.shape.copy()
+    shape[0] = 0.0
+    slow = raised.pressures(tensions, b.contractions, shape)
+    np.testing.assert_allclose(slow[1:], plain.pressures(tensions, a.contractions,
+                                                         a.shape)[1:] + th[1:], rtol=1e-12)
+    assert raised.max_forces(b.contractions) == pytest.approx(b.f_max)
+    for bad in ((np.ones(3), t1), (t0, -t1), (np.full(model.n_muscles, np.nan), t1),
+                (np.full(model.n_muscles, 9e5), t1)):
+        with pytest.raises(ValueError, match='threshold'):
+            raised.set_threshold(*bad)
+    raised.set_threshold(np.zeros(model.n_muscles), np.zeros(model.n_muscles))
+    assert raised.evaluate_step(q.tolist(), tensions.tolist()) == \
+        plain.evaluate_step(q.tolist(), tensions.tolist())
+
+
 def _sums(rows, target):
     """ActiveSetQP._dual_free's sums: A A^T (upper triangle) and A target, by sum()."""
     a0, a1, a2 = rows
@@ -100,17 +131,21 @@ def _sums(rows, target):
             dot(a0, target), dot(a1, target), dot(a2, target))
 
 
-@pytest.mark.parametrize('scaled', [False, True])
-def test_the_steps_one_pass_is_evaluate_lists_to_the_last_bit(model, rng, scaled):
+@pytest.mark.parametrize('scaled, threshold', [(False, False), (True, False), (True, True)])
+def test_the_steps_one_pass_is_evaluate_lists_to_the_last_bit(model, rng, scaled, threshold):
     """
     evaluate_step (the control step's) gives evaluate_lists' values, bit for bit.
 
     Rows, contractions, F_max, shape; and per hinge the allocation's sums (A A^T, A target)
-    as sum() adds them, over and beyond the joint box, with and without a force scale.
+    as sum() adds them, over and beyond the joint box, with and without a force scale and a
+    threshold pressure.
     """
     ev = MuscleEvaluator(model)
     if scaled:
         ev.set_force_scale(rng.uniform(0.6, 1.3, model.n_muscles))
+    if threshold:
+        ev.set_threshold(rng.uniform(0.0, 5e4, model.n_muscles),
+                         rng.uniform(0.0, 4e6, model.n_muscles))
     lim = model.params.joint_limit_rad
     k = ev.hinge_slices[0].stop
     for q in rng.uniform(-1.5 * lim, 1.5 * lim, size=(200, 6)):
