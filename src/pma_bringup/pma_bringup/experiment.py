@@ -58,6 +58,11 @@ CONTROLLERS = ('ctc', 'fuzzy')
 CALIBRATION_RUN = {'scenario': 'excitation', 'amplitude_rad': float(np.deg2rad(6.0)),
                    'frequency_hz': 0.25, 'duration_s': 12.0}
 CALIBRATION_LAW = 'fuzzy'
+#: The calibration run's controller settings over the defaults. It needs motion and pressures,
+#: not tracking: no recovery (beyond 20 deg, the stops; its re-timings held the family's arms on
+#: their stops, and cost the benchmark plant's fit), and the co-contraction swing that tells
+#: the muscles of a hinge apart (pma-calibrate --per-muscle).
+CALIBRATION_CONTROLLER = {'approach.recover_error_rad': 0.35, 'excitation.co_contraction': 0.5}
 
 
 class ExperimentError(RuntimeError):
@@ -412,7 +417,7 @@ def calibration_params(args, out: str, plant: str, model: ShoulderModel):
         raise ExperimentError(f'calibration run: {exc}') from None
     _, csv, sim_time = plan_run(cfg, model, out, 'calibration')
     params = write_run_params(os.path.join(out, 'calibration_run_params.yaml'), cfg,
-                              CALIBRATION_LAW, plant, sim_time, csv)
+                              CALIBRATION_LAW, plant, sim_time, csv, CALIBRATION_CONTROLLER)
     print(f'running calibration ({sim_time:.1f} s simulated, lockstep)', flush=True)
     bag = run_graph(out, 'calibration', params, sim_time, args.timeout_s, args.quiet,
                     args.verbose)
@@ -424,6 +429,7 @@ def calibration_params(args, out: str, plant: str, model: ShoulderModel):
     print(format_calibration(cal, model.joint_names), flush=True)
     return cal.controller_params(), {**cal.summary(), 'bag': 'calibration',
                                      'file': 'calibration.yaml', 'law': CALIBRATION_LAW,
+                                     'controller': dict(CALIBRATION_CONTROLLER),
                                      'reference': {**CALIBRATION_RUN,
                                                    'duration_s': cfg.duration_s}}
 

@@ -88,7 +88,9 @@ def message_times(t: np.ndarray) -> np.ndarray:
 def calibrate_plant(plant: dict, name: str, ref: Reference, physics_rate_hz: float,
                     controller_params: Optional[dict] = None) -> dict:
     """
-    Calibrate one plant: the calibration run (under controller_params) and its fit.
+    Calibrate one plant: the calibration run and its fit.
+
+    The run's controller: the defaults, CALIBRATION_CONTROLLER, then controller_params.
 
     Returns {"status": "ok", "params": ...} or the status (refused, error) and the reason.
     """
@@ -96,13 +98,13 @@ def calibrate_plant(plant: dict, name: str, ref: Reference, physics_rate_hz: flo
     from pma_control.config_file import default_config
 
     from .calibrate import calibrate_series, CalibrationInputError, uniform_series
-    from .experiment import CALIBRATION_LAW
+    from .experiment import CALIBRATION_CONTROLLER, CALIBRATION_LAW
     from .inprocess import run_lockstep, shoulder
     try:
         model = shoulder()
+        params = {**CALIBRATION_CONTROLLER, **(controller_params or {}), 'law': CALIBRATION_LAW}
         rec = run_lockstep(model, _plant_config(plant, name), ref.trajectory(),
-                           default_config(**{**(controller_params or {}), 'law': CALIBRATION_LAW}),
-                           ref.sim_time_s, physics_rate_hz)
+                           default_config(**params), ref.sim_time_s, physics_rate_hz)
         lost = _lost_the_arm(rec.stats)
         if lost:
             return {'status': 'refused', 'simulated_s': ref.sim_time_s,

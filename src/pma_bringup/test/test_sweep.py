@@ -223,3 +223,30 @@ def test_bad_controller_params_are_refused_before_any_run(tmp_path, params, mess
     assert res.returncode == 2 and message in res.stderr and 'params.yaml' in res.stderr, \
         res.stderr
     assert not (tmp_path / 'out').exists()
+
+
+def test_the_calibration_run_goes_without_recovery_and_swings_the_co_contraction(monkeypatch):
+    """Its settings (experiment.CALIBRATION_CONTROLLER) under the given controller parameters."""
+    import numpy as np
+    from pma_bringup import inprocess
+    from pma_bringup.experiment import CALIBRATION_CONTROLLER
+    seen = []
+
+    def capture(model, plant, trajectory, config, *args):
+        seen.append(config)
+        raise RuntimeError('captured')
+
+    monkeypatch.setattr(inprocess, 'run_lockstep', capture)
+    t = np.linspace(0.0, 1.0, 11)
+    ref = sweep.Reference('excitation', t, *(np.zeros((11, 6)) for _ in range(3)), 0.0, 1.0)
+    for given in ({}, {'approach.recover_error_rad': 0.1}):
+        row = sweep.calibrate_plant({}, 'plant.yaml', ref, 1000.0, given)
+        assert row['status'] == 'error' and 'captured' in row['reason']
+    plain, overridden = seen
+    assert plain.approach_recover_error_rad == CALIBRATION_CONTROLLER[
+        'approach.recover_error_rad'] > 0.3                      # beyond the stops' 20 deg
+    assert plain.excitation_co_contraction == CALIBRATION_CONTROLLER[
+        'excitation.co_contraction'] > 0
+    assert plain.law == 'fuzzy'
+    assert overridden.approach_recover_error_rad == 0.1          # the user's parameters win
+    assert overridden.excitation_co_contraction == plain.excitation_co_contraction

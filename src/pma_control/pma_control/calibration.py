@@ -120,6 +120,9 @@ def savgol_smooth(x: np.ndarray, dt: float, window_s: float) -> np.ndarray:
 
 #: the smoothing velocities of the Coulomb term tried when none is given (rad/s, log-spaced)
 VELOCITY_GRID_RAD_S = tuple(float(v) for v in 0.002 * np.sqrt(2.0) ** np.arange(11))
+#: a fitted force scale outside this is the law failing, not a muscle off its datasheet: the
+#: benchmark family's rigs need 0.62-1.1 (muscles 0.81-0.99, links 0.9-1.3 times the model's)
+PLAUSIBLE_FORCE_SCALE = (0.4, 2.5)
 #: the threshold fit's passes at most: each drops the samples where a muscle is below it
 THRESHOLD_PASSES = 6
 #: a joint whose 90th percentile of |qd| stays below this did not move enough to fit (rad/s)
@@ -245,16 +248,24 @@ def fit_calibration(model, q, qd, pressures, dt: float, velocity_rad_s: Optional
 
 
 def _check_in_range(cal: Calibration, muscle_names, threshold: bool) -> None:
-    """Raise CalibrationError naming a fitted value the controller would refuse (its schema)."""
+    """
+    Raise CalibrationError naming a fitted value the controller would refuse (its schema).
+
+    A force scale must also be plausible (PLAUSIBLE_FORCE_SCALE).
+    """
     from .config_file import SCHEMA
     for name, values in cal.controller_params().items():
-        lo, hi = SCHEMA.spec(name).range or (-np.inf, np.inf)
         if not name.startswith('muscle_'):
             continue
+        lo, hi = SCHEMA.spec(name).range or (-np.inf, np.inf)
+        which = "the controller's"
+        if name == 'muscle_force_scale':
+            lo, hi, which = max(lo, PLAUSIBLE_FORCE_SCALE[0]), min(hi, PLAUSIBLE_FORCE_SCALE[1]), \
+                'the plausible'
         bad = [f'{m} {v:.4g}' for m, v in zip(muscle_names, values) if not lo <= v <= hi]
         if bad:
             raise CalibrationError(
-                f"the fit's {name} is outside the controller's range [{lo:g}, {hi:g}] "
+                f"the fit's {name} is outside {which} range [{lo:g}, {hi:g}] "
                 f"({', '.join(bad[:4])}{', ...' if len(bad) > 4 else ''}): the force law"
                 + (' with a threshold' if threshold else '')
                 + " does not describe these muscles at the run's pressures"

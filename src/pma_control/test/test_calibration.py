@@ -206,10 +206,18 @@ def test_the_threshold_pressure_is_fitted_per_hinge(model, truth):
         fit_calibration(model, q, qd, p, DT, threshold=True, per_muscle=True)
 
 
-def test_a_fit_the_controller_would_refuse_is_refused_by_name(model, truth):
-    """Pressures 100x the law's give scales of 0.01, below the controller's 0.05: named."""
+def test_an_implausible_fit_is_refused_by_name(model, truth):
+    """
+    Check scales beyond the plausible range are refused, naming the muscles.
+
+    Pressures 100x the law's give scales of 0.01 (below the controller's 0.05), 3x 0.3 (below
+    the plausible 0.4); 1.5x (0.6) is a rig's.
+    """
     k, friction, offsets = truth
     q, qd, p = synthetic_run(model, k, friction, offsets, seconds=4.0)
-    with pytest.raises(CalibrationError, match=r"muscle_force_scale is outside the controller's "
-                                               r'range \[0.05, 5\] \(pma_1 0.00'):
-        fit_calibration(model, q, qd, 100.0 * p, DT, velocity_rad_s=0.016)
+    for factor in (100.0, 3.0):
+        with pytest.raises(CalibrationError, match=r'muscle_force_scale is outside the plausible '
+                                                   r'range \[0.4, 2.5\] \(pma_1 0\.'):
+            fit_calibration(model, q, qd, factor * p, DT, velocity_rad_s=0.016)
+    cal = fit_calibration(model, q, qd, 1.5 * p, DT, velocity_rad_s=0.016)
+    np.testing.assert_allclose(cal.force_scale, k / 1.5, rtol=0.02)
