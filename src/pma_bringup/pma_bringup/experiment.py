@@ -422,7 +422,7 @@ def calibration_params(args, out: str, plant: str, model: ShoulderModel):
     bag = run_graph(out, 'calibration', params, sim_time, args.timeout_s, args.quiet,
                     args.verbose)
     try:
-        cal = calibrate_bag(bag, model)
+        cal = calibrate_bag(bag, model, per_muscle=True)
     except (CalibrationError, CalibrationInputError) as exc:
         raise ExperimentError(f'calibration: {exc}') from None
     write_calibration(os.path.join(out, 'calibration.yaml'), cal, 'the bag calibration/')

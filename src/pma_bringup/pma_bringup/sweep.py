@@ -112,7 +112,7 @@ def calibrate_plant(plant: dict, name: str, ref: Reference, physics_rate_hz: flo
                 "dynamics from"}
         q, qd, p, dt, u = uniform_series(rec.t, rec.q_measured, rec.qd_measured, rec.t,
                                          rec.p_measured, name, rec.t[:-1], rec.commands)
-        cal = calibrate_series(model, q, qd, p, dt, u)
+        cal = calibrate_series(model, q, qd, p, dt, u, per_muscle=True)
     except (CalibrationError, CalibrationInputError) as exc:
         return {'status': 'refused', 'reason': str(exc), 'simulated_s': ref.sim_time_s}
     except Exception as exc:                        # noqa: BLE001 - a row, never a crash

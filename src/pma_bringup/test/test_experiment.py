@@ -75,8 +75,14 @@ def test_the_experiment_calibrates_first_and_every_run_uses_it(short_experiment)
     assert all(0.02 < c < 0.07 for c in cal['friction.coulomb_nm']), cal
     assert all(a < 0.3 * b for a, b in zip(cal['rms_residual_nm'], cal['rms_uncalibrated_nm']))
     flat = load_calibration_params(str(out / cal['file']), 10)
-    assert flat['muscle_force_scale'] == pytest.approx(
-        [cal['force_scale_per_hinge'][0]] * 4 + [cal['force_scale_per_hinge'][1]] * 6)
+    # one scale per muscle, each told apart by the calibration run's co-contraction swing
+    assert flat['muscle_force_scale'] == pytest.approx(cal['muscle_force_scale'])
+    assert len(cal['muscle_force_scale_std']) == 10
+    assert all(e < 0.05 * k for e, k in zip(cal['muscle_force_scale_std'],
+                                             cal['muscle_force_scale']))
+    for h, muscles in enumerate((slice(0, 4), slice(4, 10))):
+        scales = flat['muscle_force_scale'][muscles]
+        assert min(scales) <= cal['force_scale_per_hinge'][h] <= max(scales)
     (run,) = results['runs']
     assert run['calibrated']
     import yaml
@@ -92,14 +98,16 @@ def test_pma_calibrate_fits_a_bag_and_refuses_what_it_cannot_use(short_experimen
     out, _, env = short_experiment
     target = tmp_path / 'cal.yaml'
     res = subprocess.run([sys.executable, '-m', 'pma_bringup.calibrate', str(out / 'calibration'),
-                          '--out', str(target)], env=env, capture_output=True, text=True,
-                         timeout=120)
+                          '--per-muscle', '--out', str(target)], env=env, capture_output=True,
+                         text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert 'muscle force scale per hinge' in res.stdout
+    assert 'muscle force scale per muscle (standard error)' in res.stdout
     from pma_bringup.calibrate import load_calibration_params
     again = load_calibration_params(str(target), 10)
     first = json.loads((out / 'results.json').read_text())['calibration']
     assert again['friction.coulomb_nm'] == pytest.approx(first['friction.coulomb_nm'])
+    assert again['muscle_force_scale'] == pytest.approx(first['muscle_force_scale'])
     still = _still_arm_bag(tmp_path / 'still')
     for args, message in ((['--out', str(tmp_path / 'x.yaml'), str(tmp_path / 'nothing')],
                            'bag not found'),

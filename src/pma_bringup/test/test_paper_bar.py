@@ -7,7 +7,7 @@ the benchmark plant. Uncalibrated, the scapula's max errors stay above the paper
 (0.109, 0.260, 0.481 deg); with the plant's Coulomb friction alone removed all three are within
 them: the friction, not the controller's structure, sets that floor. With the calibration
 fitted from an excitation run on the same plant (pma_control calibration.py: friction
-compensated at the reference velocity, each hinge's muscle force scale), every one of the six
+compensated at the reference velocity, each muscle's force scale), every one of the six
 figures is within the paper's (README, Results).
 """
 
@@ -73,7 +73,7 @@ def calibrate_in_process(**plant_changes):
           ExcitationReference(np.radians(6.0), 0.25, 2.0, 12.0), 14.0,
           lambda plant, core: rows.append((*plant.joint_states(), plant.pressure.copy())))
     q, qd, p = (np.array(x) for x in zip(*rows[500:]))
-    return fit_calibration(model, q, qd, p, 0.002)
+    return fit_calibration(model, q, qd, p, 0.002, per_muscle=True)
 
 
 @pytest.mark.parametrize('friction_nm', [0.05, 0.0])
@@ -103,15 +103,15 @@ def test_the_calibration_finds_a_sharper_friction_than_the_benchmarks():
     A rig's friction need not have the simulator's shape.
 
     With the Coulomb term's smoothing velocity 0.004 rad/s instead of 0.01 the fit finds a
-    sharper one, and the bar holds on five joints. Not on scapula x: 0.194 deg (paper 0.109).
-    It held (0.09) when the calibration run recovered at 3 deg errors, by chance: that run's
-    lower force scale (0.698 against 0.732) suited the scapula's twist and cost its other
-    joints (0.25 deg); without recovery the fit is the one the benchmark plant's figures gain by
-    (README, Results).
+    sharper one, and the bar holds on five joints (humerus x: 0.373 deg, paper 0.390). Not on
+    scapula x: 0.175 deg (paper 0.109). It held (0.09) when the calibration run recovered at
+    3 deg errors and fitted one scale per hinge, by chance: that run's lower scapula scale
+    (0.698 against 0.732) suited the scapula's twist and cost its other joints (0.25 deg);
+    without recovery the fit is the one the benchmark plant's figures gain by (README, Results).
     """
     cal = calibrate_in_process(joint_coulomb_velocity_rad_s=0.004)
     assert cal.friction.velocity_rad_s < 0.01
     err = joint_sine_errors(cal.controller_params(), joint_coulomb_velocity_rad_s=0.004)
     print(f'sharper friction, calibrated: max |e| (deg) {np.round(err, 3)}')
     assert np.all(err[1:] <= PAPER_FUZZY_DEG[1:]), err
-    assert err[0] < 0.25, err                                       # measured 0.194
+    assert err[0] < 0.25, err                                       # measured 0.175

@@ -222,14 +222,6 @@ def fit_calibration(model, q, qd, pressures, dt: float, velocity_rad_s: Optional
             break
         pulls, velocities = now, (v0,)
     if per_muscle:
-        loose = [f'{model.muscle_names[i]} ({std[i] / scales[i]:.0%})' for i in range(n_m)
-                 if not std[i] <= max_scale_std * scales[i]]
-        if loose:
-            raise CalibrationError(
-                f'the run cannot tell the muscles of a hinge apart: force scales of '
-                f"{', '.join(loose)} uncertain beyond {max_scale_std:.0%} (standard error): "
-                "record an excitation that varies the co-contraction (the allocation's null "
-                'space), or fit one scale per hinge')
         mean_p = np.mean(p, axis=0)              # the muscles' weights in the hinge's scale
         force_scale = np.array([np.average(scales[s], weights=mean_p[s])
                                 for s in model.hinge_slices])
@@ -244,6 +236,15 @@ def fit_calibration(model, q, qd, pressures, dt: float, velocity_rad_s: Optional
         threshold_rest_pa=None if kth is None else kth[:, 0] / force_scale,
         threshold_per_contraction_pa=None if kth is None else kth[:, 1] / force_scale)
     _check_in_range(cal, model.muscle_names, threshold)
+    if per_muscle:
+        loose = [f'{model.muscle_names[i]} ({std[i] / scales[i]:.0%})' for i in range(n_m)
+                 if not std[i] <= max_scale_std * scales[i]]
+        if loose:
+            raise CalibrationError(
+                f'the run cannot tell the muscles of a hinge apart: force scales of '
+                f"{', '.join(loose)} uncertain beyond {max_scale_std:.0%} (standard error): "
+                "record an excitation that varies the co-contraction (the allocation's null "
+                'space), or fit one scale per hinge')
     return cal
 
 
