@@ -99,11 +99,12 @@ planner:
             if os.path.exists(log) and os.path.getsize(log) > 0:
                 break
             time.sleep(0.2)
-        # The twin runs in real time: wait until its states reach a completed chunk of the bag
-        # (the recorder closes one each flush_period_s), not for a fixed time.
+        # The twin runs in real time: wait until its states and the commands reach a completed
+        # chunk of the bag (the recorder closes one each flush_period_s), not for a fixed time.
         while time.monotonic() < deadline and not runner.finished:
             try:
-                if read_topics(out).get('/twin/joint_states'):
+                got = read_topics(out)
+                if got.get('/twin/joint_states') and got.get('/pma/pressure_command'):
                     break
             except Exception:  # no metadata.yaml yet
                 pass

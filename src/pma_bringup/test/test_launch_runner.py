@@ -33,7 +33,6 @@ def note(text):
     log.write(text + "\n")
     log.flush()
 note("argv " + repr(sys.argv))
-note("pid %d" % os.getpid())
 mode = params.get("mode", "spin")
 def on_signal(signum, frame):
     note("signal " + signal.Signals(signum).name)
@@ -42,6 +41,8 @@ def on_signal(signum, frame):
     sys.exit(0)
 signal.signal(signal.SIGINT, on_signal)
 signal.signal(signal.SIGTERM, on_signal)
+# the pid line says the handlers are in place: a signal before them would kill it unlogged
+note("pid %d" % os.getpid())
 print("hello from " + name, flush=True)
 if mode.startswith("exit"):
     _, code, delay = mode.split(":")
