@@ -343,8 +343,14 @@ def test_a_bridge_that_fell_behind_applies_the_newest_command():
         for k in range(20):                   # a burst while the bridge does not run
             rig.command(np.full(10, 1e5 + 1e3 * (k + 1)))
         time.sleep(0.2)
-        rig.spin(0.03)
-        applied = [float(m.effort[0]) for m in rig.got['bridge/applied_pressure']]
+        newest = 1e5 + 2e4
+
+        def applied_list():
+            return [float(m.effort[0]) for m in rig.got['bridge/applied_pressure']]
+        # until the newest is applied (a loaded machine may run the bridge's timer, with the
+        # command it had, before the burst is delivered): whatever comes first must not be old
+        rig.spin(1.0, until=lambda: any(abs(p - newest) < 1.0 for p in applied_list()))
+        applied = applied_list()
         backlog = [p for p in applied if 1e5 < p < 1e5 + 2e4]
         assert applied and applied[-1] == pytest.approx(1e5 + 2e4), applied
         assert not backlog, f'old commands from the backlog were applied: {backlog}'
