@@ -15,7 +15,7 @@ import time
 import numpy as np
 from pma_bringup.launch_runner import LaunchRunner
 from pma_bringup.realtime_graph import diag_values, Listener, realtime_overrides, write_yaml
-from test_graph import installed_graph
+from test_graph import installed_graph, read_topics
 
 CONTROLLER = 'pma_control/controller'
 TIMEOUT_S = 0.1          # the controller's joint_state_timeout_s (its default)
@@ -55,6 +55,14 @@ def read_in_write_order(bag_dir, topics=None):
                                                                    log_time_order=False):
                 out.setdefault(channel.topic, []).append(msg)
     return out
+
+
+def in_completed_files(bag_dir, topic):
+    """Whether a file the recorder has completed (listed in metadata.yaml) holds `topic`."""
+    try:
+        return bool(read_topics(bag_dir).get(topic))
+    except Exception:  # no metadata.yaml yet, or it is being rewritten
+        return False
 
 
 def every(period_s, cond):
@@ -324,10 +332,11 @@ def test_recorder_killed_the_loop_does_not_notice(tmp_path):
     runner.start()
     try:
         # ... and the listener hears the commands (its subscription matched), so the gaps it
-        # prints are the commands', not its discovery's
+        # prints are the commands', not its discovery's; and the commands are in a file the
+        # recorder completed, since a SIGKILL loses the open one
         assert listener.spin_until(lambda: valves().get('state') == 'RUNNING'
-                                   and os.path.exists(bag / 'metadata.yaml')
-                                   and len(listener.arrivals['pma/pressure_command']) > 10,
+                                   and len(listener.arrivals['pma/pressure_command']) > 10
+                                   and in_completed_files(bag, '/pma/pressure_command'),
                                    60), (valves(), logs_of(tmp_path))
         transitions = int(valves()['transitions'])
         t_kill = time.monotonic()
