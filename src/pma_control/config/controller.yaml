@@ -46,6 +46,14 @@ controller:
       # A joint state older than the step (its stamp) is carried forward over its age, at most this
       # much (s), with its velocity and the reference's acceleration; 0: off
       max_age_s: 0.0
+    disturbance_observer:
+      # Bandwidth (Hz) of the disturbance observer's filter; 0: off
+      bandwidth_hz: 0.0
+      # The command's way to the joints (s) the observer waits before it counts a commanded torque
+      # as applied (the lead filter's lag, the valves' dead time, the link)
+      delay_s: 0.01
+      # Bound of the estimated disturbance per joint (N m)
+      limit_nm: [2.0, 2.0, 2.0, 2.0, 2.0, 2.0]
     approach:
       # Peak joint speed (rad/s) of the approach from the arm's pose to a new reference's first
       # point (a reference that starts away from the arm is re-timed after it)

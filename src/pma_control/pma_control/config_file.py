@@ -43,6 +43,9 @@ class ControllerConfig:
     lag_compensation_filter_s: float     # the lag it leaves instead
     pressure_feedback_gain: float        # valves get p + g (p - p_measured); 0: off
     state_prediction_max_age_s: float    # states carried forward over their age; 0: off
+    disturbance_observer_bandwidth_hz: float   # the lumped torque error's filter; 0: off
+    disturbance_observer_delay_s: float        # a command counts as applied after this
+    disturbance_observer_limit_nm: np.ndarray  # (6,) bound of the estimate
     approach_speed_rad_s: float
     approach_threshold_rad: float
     approach_recover_error_rad: float

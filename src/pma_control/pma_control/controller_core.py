@@ -35,6 +35,7 @@ import numpy as np
 from .allocation import MuscleAllocator
 from .approach import Approach
 from .config_file import ControllerConfig
+from .disturbance import DisturbanceObserver
 from .excitation import angular_frequencies, co_contraction_target
 from .fuzzy import PaperFuzzySystem
 from .laws import ctc_acceleration, FuzzyTuner, LagCompensator
@@ -85,6 +86,7 @@ class ControllerCore:
         # tau = M(q) u + h(q, qd) (Eq. 20 / 25) in one call: the recursive Newton-Euler
         # algorithm gives it without forming M (crba + nonLinearEffects' torque, to rounding)
         self._rnea = pinocchio.rnea
+        self._nle = pinocchio.nonLinearEffects
         self.stats = Counter()                  # steps, saturated steps per hinge, holds
         self.scheduler = ReferenceScheduler(self.stats)
         self._t_last: Optional[float] = None   # time of the last tracking step (any reference)
@@ -111,6 +113,9 @@ class ControllerCore:
                                         config.allocation_solver)
             compensator = LagCompensator(config.lag_compensation_valve_lag_s,
                                          config.lag_compensation_filter_s)
+            observer = DisturbanceObserver(config.disturbance_observer_bandwidth_hz,
+                                           config.disturbance_observer_delay_s,
+                                           config.disturbance_observer_limit_nm.tolist())
         except ValueError:
             self.muscles.set_threshold(*old_threshold)
             self.muscles.force_scale = old_scale
@@ -120,6 +125,8 @@ class ControllerCore:
         self.scheduler.config = config
         self._kp, self._kd, self._ki = config.kp.tolist(), config.kd.tolist(), config.ki.tolist()
         self.compensator = compensator
+        self.observer = observer
+        self._observing = observer.active
         self.pretension = float(pre)
         self.tuner = FuzzyTuner(config.factors, self.fuzzy)
         self.allocator = allocator
@@ -259,6 +266,14 @@ class ControllerCore:
             gain = cfg.friction_reference_gain
             torque = [a + b for a, b in zip(torque, self._friction.torque_list(
                 ql, [v + gain * x for v, x in zip(qd_d, e)]))]
+        observer = self.observer
+        if self._observing:                         # less what the rig adds, estimated
+            pm, pd = self._pin_model, self._pin_data
+            accel = np.array(observer.acceleration(t, qdl))
+            bias = self._nle(pm, pd, q, qd).tolist()
+            w = observer.estimate(t, list(map(sub, self._rnea(pm, pd, q, qd, accel).tolist(),
+                                              bias)), bias)
+            torque = list(map(sub, torque, w))
         if not math.isfinite(sum(torque)):          # NaN or inf (or a sum beyond 1e308)
             return self.hold(t, 'non_finite_torque')
         allocator = self.allocator
@@ -267,6 +282,8 @@ class ControllerCore:
                                   self._swing)
         blocks, eps, f_max, shape, grams = self.muscles.evaluate_step(ql, target)
         alloc = allocator.allocate_lists(torque, blocks, f_max, grams, target)
+        if self._observing:
+            observer.record(t, list(map(sub, torque, alloc.residual.tolist())))
         # the valves' lag is cancelled on what they receive: the pressures
         pressures = self.compensator.apply_clamped(
             t, self.muscles.pressure_list(alloc.tensions.tolist(), eps, shape), self._p_max)

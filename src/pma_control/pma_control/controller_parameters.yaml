@@ -146,6 +146,30 @@ controller:
         at most this much (s), with its velocity and the reference''s acceleration; 0: off'
       validation:
         bounds<>: [0.0, 1.0]
+  disturbance_observer:
+    # The torque the rig adds to the command (a muscle's force curve and scale, friction, a
+    # link's mass), estimated per joint through a first-order filter and subtracted
+    # (pma_control/disturbance.py). Off by default until it is measured across the family.
+    bandwidth_hz:
+      type: double
+      default_value: 0.0
+      description: 'Bandwidth (Hz) of the disturbance observer''s filter; 0: off'
+      validation:
+        bounds<>: [0.0, 50.0]
+    delay_s:
+      type: double
+      default_value: 0.01
+      description: The command's way to the joints (s) the observer waits before it counts a
+        commanded torque as applied (the lead filter's lag, the valves' dead time, the link)
+      validation:
+        bounds<>: [0.0, 0.2]
+    limit_nm:
+      type: double_array
+      default_value: [2.0, 2.0, 2.0, 2.0, 2.0, 2.0]
+      description: Bound of the estimated disturbance per joint (N m)
+      per_element: joint
+      validation:
+        element_bounds<>: [0.0, 20.0]
   approach:
     # A reference that starts farther than threshold_rad (1 deg) from the arm (e.g. the arm on
     # its stops after the valves were vented) begins after a quintic move to its first point
