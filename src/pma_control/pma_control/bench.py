@@ -33,13 +33,15 @@ import numpy as np
 #: a calibration like make experiment's on the benchmark plant (friction on, muscles x 0.72)
 CALIBRATION = {'friction.coulomb_nm': [0.037] * 6, 'friction.viscous_nm_s_rad': [0.048] * 6,
                'muscle_force_scale': [0.72] * 10}
+#: the disturbance observer on (off by default), as test_disturbance.py runs it
+OBSERVER = {'disturbance_observer.bandwidth_hz': 8.0, 'ki': [0.0] * 6}
 
 
-def _core(model, law: str, solver: str, calibrated: bool = False):
+def _core(model, law: str, solver: str, calibrated: bool = False, observer: bool = False):
     """
     Build a core with the node's defaults (config/controller.yaml), law and solver given.
 
-    It has a rig calibration if calibrated.
+    It has a rig calibration if calibrated, and the disturbance observer on if observer.
     """
     from .config_file import default_config
     from .controller_core import ControllerCore
@@ -47,7 +49,8 @@ def _core(model, law: str, solver: str, calibrated: bool = False):
     # wait for an arm at rest is off, every timed step tracks.
     return ControllerCore(model, default_config(law=law, allocation_solver=solver,
                                                 **{'approach.start_rate_rad_s': 10.0},
-                                                **(CALIBRATION if calibrated else {})))
+                                                **(CALIBRATION if calibrated else {}),
+                                                **(OBSERVER if observer else {})))
 
 
 def _trajectory():
@@ -67,9 +70,9 @@ def _percentiles(samples_s):
 
 
 def step_timing(model, law='fuzzy', solver='active_set', steps=4000, seed=0, calibrated=False,
-                exact=False):
+                exact=False, observer=False):
     """(median, p99, thread CPU mean) of a step in us; exact: the exact fuzzy inference."""
-    return _timed_steps(model, law, solver, steps, seed, calibrated, exact)[:3]
+    return _timed_steps(model, law, solver, steps, seed, calibrated, exact, observer=observer)[:3]
 
 
 def step_against_bare_law(model, steps=4000, seed=0, block=250):
@@ -83,8 +86,9 @@ def step_against_bare_law(model, steps=4000, seed=0, block=250):
     return _timed_steps(model, 'fuzzy', 'active_set', steps, seed, False, False, block)
 
 
-def _timed_steps(model, law, solver, steps, seed, calibrated, exact, block=None):
-    core = _core(model, law, solver, calibrated)
+def _timed_steps(model, law, solver, steps, seed, calibrated, exact, block=None,
+                 observer=False):
+    core = _core(model, law, solver, calibrated, observer)
     if exact:
         from .laws import FuzzyTuner
         core.tuner = FuzzyTuner(core.config.factors, core.fuzzy, exact=True)
@@ -324,11 +328,15 @@ def bench() -> dict:
     out['step_fuzzy_active_set_us_median_of_repeats'] = [r[0] for r in reps]
     out['step_over_bare_ctc_law_of_repeats'] = ratios
     ratio = out['step_over_bare_ctc_law'] = float(np.median(ratios))
-    variants = (('ctc', 'active_set', False, False), ('fuzzy', 'proxsuite', False, False),
-                ('fuzzy', 'active_set', True, False), ('fuzzy', 'active_set', False, True))
-    for law, solver, cal, exact in variants:
-        med, p99, cpu = step_timing(model, law, solver, calibrated=cal, exact=exact)
-        key = _key(law, solver, cal, exact)
+    variants = (('ctc', 'active_set', False, False, False),
+                ('fuzzy', 'proxsuite', False, False, False),
+                ('fuzzy', 'active_set', True, False, False),
+                ('fuzzy', 'active_set', False, True, False),
+                ('fuzzy', 'active_set', False, False, True))
+    for law, solver, cal, exact, obs in variants:
+        med, p99, cpu = step_timing(model, law, solver, calibrated=cal, exact=exact,
+                                    observer=obs)
+        key = _key(law, solver, cal, exact, obs)
         out[key + '_us_median'], out[key + '_us_p99'], out[key + '_cpu_us_mean'] = \
             med, p99, cpu
     parts = step_parts(model)
@@ -338,9 +346,11 @@ def bench() -> dict:
     out['step_in_ufunc_calls'] = med / ufunc_us
     print('pma_control benchmark (in process, one controller step = reference + fuzzy tuning + '
           'computed torque + allocation + pressures):')
-    for law, solver, cal, exact in (('fuzzy', 'active_set', False, False),) + variants:
-        key = _key(law, solver, cal, exact)
-        label = ' calibrated' if cal else ' exact inference' if exact else ''
+    for law, solver, cal, exact, obs in (('fuzzy', 'active_set', False, False, False),) + \
+            variants:
+        key = _key(law, solver, cal, exact, obs)
+        label = ' calibrated' if cal else ' exact inference' if exact else ' observer' if obs \
+            else ''
         print(f"  step {law:5s} / {solver:10s}{label:16s}: median "
               f"{out[key + '_us_median']:7.1f} us, "
               f"p99 {out[key + '_us_p99']:7.1f} us (thread CPU mean "
@@ -379,9 +389,9 @@ def bench() -> dict:
     return out
 
 
-def _key(law, solver, calibrated, exact):
+def _key(law, solver, calibrated, exact, observer=False):
     return f'step_{law}_{solver}' + ('_calibrated' if calibrated else '') + \
-        ('_exact_inference' if exact else '')
+        ('_exact_inference' if exact else '') + ('_observer' if observer else '')
 
 
 if __name__ == '__main__':
