@@ -97,6 +97,9 @@ class DisturbanceObserver:
         for m, f, lim in zip(inertial, self._rest_f, self.limit):
             x = m + f
             w.append(-lim if x < -lim else lim if x > lim else x)
+        if not math.isfinite(sum(w)):      # a NaN would stay in the filters: start afresh
+            self.reset()
+            return self.estimate_nm
         self.estimate_nm = w
         return w
 

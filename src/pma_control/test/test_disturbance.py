@@ -80,6 +80,15 @@ def test_the_estimate_is_bounded_and_restarts_after_a_gap():
     assert DisturbanceObserver(0.0, 0.0, [1.0]).active is False
 
 
+def test_a_non_finite_input_restarts_it_and_is_not_passed_on():
+    obs = DisturbanceObserver(5.0, 0.0, [1.0, 1.0])
+    run_unit_mass(obs, lambda t: [0.5, -0.5], lambda t: [0.0, 0.0], 0.0, 0.2)
+    assert obs.estimate(0.202, [float('nan'), 0.0], [0.0, 0.0]) == [0.0, 0.0]
+    obs.record(0.202, [0.0, 0.0])
+    obs.acceleration(0.204, [0.0, 0.0])
+    assert obs.estimate(0.204, [0.1, 0.0], [0.0, 0.0]) == [0.0, 0.0]   # no record kept
+
+
 @pytest.mark.parametrize('bad', [{'bandwidth_hz': -1.0}, {'delay_s': float('nan')},
                                  {'limit_nm': [1.0, -0.5]}])
 def test_refuses_bad_settings(bad):
