@@ -6,8 +6,8 @@ Speed of the controller: one full step, its parts, and the fuzzy inference vs sc
 - Controller step (reference sample + fuzzy tuning + computed torque + allocation + pressures),
   in process, along the paper's trajectory with a perturbed state: median and p99 per step for
   the fuzzy and the ctc law and both allocation solvers, the fuzzy step with the exact
-  inference in place of the table, and with the disturbance observer on (off by default). Goal: median < 100 us and at most 15x the bare
-  computed-torque law below.
+  inference in place of the table, and with the disturbance observer on (off by default).
+  Goal: median < 100 us and at most 15x the bare computed-torque law below.
   Baselines of the same run: a bare computed-torque law (Pinocchio crba + nonLinearEffects and
   the matrix product, the issue's yardstick), the same torque by Pinocchio's RNEA alone (one
   call: what the step itself uses) and one small numpy ufunc call (the unit of Python overhead
