@@ -119,10 +119,18 @@ def test_realtime_follows_the_wall_clock_and_survives_bad_commands(ros, tmp_path
                                                                          - arrivals[first])
         assert rate > 0.5
         js = h.arrivals['joint_states']
-        # One joint state per IMU sample of simulated time (the IMU rate); per wall second that
-        # is the IMU rate times the real-time rate the loaded machine allowed.
+        # One joint state per tick of the simulator's IMU-rate timer, with that tick's /clock
+        # stamp, never two of one stamp: so at most the IMU rate per simulated second. How
+        # many ticks a loaded machine allows is its own (a late tick publishes the newest
+        # state only); the rate is printed, not asserted from below.
         hz = (len(js) - 1) / (js[-1] - js[0]) / rate
-        assert 0.5 * 200 < hz < 1.1 * 200, f'joint_states at {hz} Hz of simulated time'
+        print(f'joint_states at {hz:.1f} Hz of simulated time (the IMU rate: 200 Hz)')
+        assert hz < 1.1 * 200, f'joint_states at {hz} Hz of simulated time'
+        stamps = [ns(m.header.stamp) for m in h.msgs['joint_states']]
+        assert len(set(stamps)) == len(stamps), 'a joint state published twice'
+        ticks = [ns(c.clock) for c in clock[first:-1]]
+        assert len(ticks) > 50 and set(ticks) <= set(stamps), \
+            'a tick of the simulator without its joint state'
 
         lsb = 250.0                                 # the benchmark plant's resolution
         good = np.linspace(1e5, 3e5, 10)
