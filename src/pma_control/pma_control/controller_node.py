@@ -344,6 +344,8 @@ class ControllerNode(Node):
                 'muscles_at_max': [n for n, a in zip(self.muscle_names, cmd.at_max) if a],
                 'pressure_min_pa': float(np.min(cmd.pressures)),
                 'pressure_max_pa': float(np.max(cmd.pressures))})
+        if core.observer.active:      # joint order: the joint_names parameter's
+            values['disturbance_estimate_nm'] = [float(x) for x in core.observer.estimate_nm]
         if cmd is not None and core.approach_time_left(cmd.t) > 0:
             values['approach_s_left'] = core.approach_time_left(cmd.t)
         if self._reference_parse_s is not None:

@@ -164,6 +164,24 @@ def test_a_clock_that_starts_again_does_not_freeze_the_commands(node):
         fresh.destroy_node()
 
 
+def test_diagnostics_give_the_disturbance_estimate_when_the_observer_is_on(node):
+    from pma_control.reference import trajectory_from_points
+    assert 'disturbance_estimate_nm' not in node.diagnostics_values()      # off by default
+    fresh = ControllerNode(parameter_overrides=[
+        Parameter('trigger', value='joint_states'),
+        Parameter('disturbance_observer.bandwidth_hz', value=4.0)])
+    try:
+        t = np.linspace(0.0, 4.0, 41)
+        fresh.core.set_reference(trajectory_from_points(
+            JOINT_NAMES, [(x, [0.1 * np.sin(x)] * 6, [], []) for x in t], JOINT_NAMES))
+        for k in range(200):           # the arm does not move: the estimate is the command
+            fresh.core.step(0.002 * k, np.zeros(6), np.zeros(6))
+        w = fresh.diagnostics_values()['disturbance_estimate_nm']
+        assert len(w) == 6 and all(np.isfinite(w)) and max(map(abs, w)) > 0.0
+    finally:
+        fresh.destroy_node()
+
+
 def _param_values(spec, current):
     """Hostile values for one parameter, of its own type and of others."""
     from hypothesis import strategies as st
