@@ -149,7 +149,8 @@ controller:
   disturbance_observer:
     # The torque the rig adds to the command (a muscle's force curve and scale, friction, a
     # link's mass), estimated per joint through a first-order filter and subtracted
-    # (pma_control/disturbance.py). Off by default until it is measured across the family.
+    # (pma_control/disturbance.py). Off by default: it does not hold the benchmark family's
+    # rigs, and without the integral it costs the benchmark plant accuracy (README).
     bandwidth_hz:
       type: double
       default_value: 0.0
