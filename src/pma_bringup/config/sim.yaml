@@ -19,3 +19,5 @@ mujoco_sim:
     clock_mode: lockstep
     # lockstep_wait_subscribers: from the launch argument of the same name (2: controller and
     # recorder; 1 with record:=false)
+    # lockstep_wait_command_subscribers: from the launch argument of the same name (2: the
+    # simulator and the recorder; 1 with record:=false)

@@ -24,6 +24,10 @@ launch:
     default: "2"
     description: "joint_states subscribers the simulator waits for (controller + recorder; 1 with record:=false)"
 - arg:
+    name: lockstep_wait_command_subscribers
+    default: "2"
+    description: "pma/pressure_command subscribers the simulator waits for (its own + the recorder's, so the bag holds the commands from t = 0; 1 with record:=false)"
+- arg:
     name: description
     default: "true"
     description: "Publish robot_description"
@@ -76,4 +80,6 @@ launch:
     - from: "$(var config)"
     - name: lockstep_wait_subscribers
       value: "$(var lockstep_wait_subscribers)"
+    - name: lockstep_wait_command_subscribers
+      value: "$(var lockstep_wait_command_subscribers)"
     - from: "$(var overrides)"

@@ -262,6 +262,12 @@ def evaluate(bag: str, model: ShoulderModel, lead_in_s: float) -> (dict, dict):
     if len(s.t_cmd) == 0:
         raise ExperimentError(f'{bag}: no pressure commands recorded')
     t0 = float(s.t_cmd[0])          # lockstep: the controller's first step starts the reference
+    if len(s.t_truth) and t0 > float(s.t_truth[0]) + 0.01:
+        # lockstep answers the first state (t = 0): a later first command is a recorder that
+        # joined late, and the reference's start is not in the bag
+        raise ExperimentError(f'{bag}: the first pressure command recorded is at {t0:.3f} s, '
+                              f'the first state at {float(s.t_truth[0]):.3f} s: the recorder '
+                              'missed the start of the run')
     # ... unless the controller re-timed it (an approach to its start, a recovery): then the
     # reference's times are not the run's, and no figure may be computed from them.
     retimed = retimings(s.diagnostics)

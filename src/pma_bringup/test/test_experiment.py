@@ -162,6 +162,28 @@ def test_uncalibrated_and_from_a_file(short_experiment, tmp_path):
         assert ('muscle_force_scale' in ctl) is calibrated
 
 
+def test_a_bag_that_misses_the_first_commands_is_refused_by_name(short_experiment, tmp_path):
+    """
+    Fixed bug: a recorder that joined late (1.1 s) left a bag whose figures had no samples.
+
+    The simulator now waits for it; a bag that still misses them says so.
+    """
+    from pma_bringup.experiment import evaluate, ExperimentError
+    from pma_description import ShoulderModel
+    from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+    out, _, _ = short_experiment
+    late = tmp_path / 'late'
+    with Reader(str(out / 'joint_sine_fuzzy')) as r, \
+            Writer(str(late), version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conns = {c.id: w.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data,
+                                        rihs01=c.digest) for c in r.connections}
+        for c, t, raw in r.messages():
+            if c.topic != '/pma/pressure_command' or t >= 1_000_000_000:
+                w.write(conns[c.id], t, raw)
+    with pytest.raises(ExperimentError, match='missed the start of the run'):
+        evaluate(str(late), ShoulderModel.load(), 2.0)
+
+
 def test_a_calibration_file_is_checked_before_anything_runs(tmp_path):
     _, env = installed_graph('sim.launch.yaml')
     cases = {'unknown.yaml': ('controller:\n  ros__parameters:\n    kp: [1, 1, 1, 1, 1, 1]\n',

@@ -43,6 +43,7 @@ def test_sim_graph():
         assert files == [cfg, os.path.join(CONFIG_DIR, 'no_overrides.yaml')]
     assert ('value', 'output_dir', '/tmp/b') in p.nodes[0].params
     assert ('value', 'lockstep_wait_subscribers', '2') in sim.params
+    assert ('value', 'lockstep_wait_command_subscribers', '2') in sim.params
 
 
 def test_sim_and_hardware_differ_only_in_the_plant_node():

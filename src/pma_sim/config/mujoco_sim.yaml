@@ -18,6 +18,9 @@ mujoco_sim:
     control_period_s: 0.002
     # Lockstep: joint_states subscribers to wait for before t = 0
     lockstep_wait_subscribers: 1
+    # Lockstep: pma/pressure_command subscribers (the simulator's own included) to wait for before
+    # t = 0; 0: none
+    lockstep_wait_command_subscribers: 0
     # Lockstep: publish the last state again after this long without a command (wall s)
     lockstep_resend_s: 1.0
     # Stop at this simulated time and exit 0; 0 = run forever

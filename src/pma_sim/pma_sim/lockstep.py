@@ -13,11 +13,13 @@ WAITING, RUNNING, FINISHED = 'waiting', 'running', 'finished'
 
 class Lockstep:
     def __init__(self, period_ns: int, resend_s: float, max_time_ns: int = 0,
-                 wait_subscribers: int = 1, settle_s: float = 0.0):
+                 wait_subscribers: int = 1, settle_s: float = 0.0,
+                 wait_command_subscribers: int = 0):
         self.period_ns = int(period_ns)
         self.resend_s = float(resend_s)
         self.max_time_ns = int(max_time_ns)
         self.wait_subscribers = int(wait_subscribers)
+        self.wait_command_subscribers = int(wait_command_subscribers)
         self.settle_s = float(settle_s)
         self._ready_since = None
         self.state = WAITING
@@ -27,15 +29,19 @@ class Lockstep:
         self.resends = 0
         self.steps = 0
 
-    def ready(self, command_publishers: int, state_subscribers: int, wall_s: float = 0.0) -> bool:
+    def ready(self, command_publishers: int, state_subscribers: int, wall_s: float = 0.0,
+              command_subscribers: int = 0) -> bool:
         """
         While waiting: True once the graph has been there for settle_s.
 
         Then publish t = 0 and call published. The settle time lets a subscriber's other topics
-        match too, so that a recorder sees the first state on every topic.
+        match too, so that a recorder sees the first state on every topic. A recorder
+        subscribes to the commands only once it has seen their publisher: waiting for it there
+        too (wait_command_subscribers) keeps the bag from missing the first commands.
         """
         if not (self.state == WAITING and command_publishers >= 1
-                and state_subscribers >= self.wait_subscribers):
+                and state_subscribers >= self.wait_subscribers
+                and command_subscribers >= self.wait_command_subscribers):
             self._ready_since = None
             return False
         if self._ready_since is None:

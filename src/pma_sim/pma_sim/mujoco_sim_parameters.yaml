@@ -48,6 +48,17 @@ mujoco_sim:
     read_only: true
     validation:
       bounds<>: [0, 100]
+  # pma/pressure_command subscribers to wait for before t = 0: the simulator's own, and a
+  # recorder's, which subscribes once it has seen the controller's publisher (so its bag holds
+  # the commands from t = 0)
+  lockstep_wait_command_subscribers:
+    type: int
+    default_value: 0
+    description: 'Lockstep: pma/pressure_command subscribers (the simulator''s own included) to
+      wait for before t = 0; 0: none'
+    read_only: true
+    validation:
+      bounds<>: [0, 100]
   # wall s without a command before the state is sent again
   lockstep_resend_s:
     type: double

@@ -154,7 +154,8 @@ class MujocoSim(Node):
         if self.lockstep_mode:
             self.lockstep = Lockstep(self.period_steps * self.plant.dt_ns,
                                      get('lockstep_resend_s'), self.max_time_ns,
-                                     get('lockstep_wait_subscribers'), LOCKSTEP_SETTLE_S)
+                                     get('lockstep_wait_subscribers'), LOCKSTEP_SETTLE_S,
+                                     get('lockstep_wait_command_subscribers'))
             self.create_timer(POLL_PERIOD_S, self._lockstep_poll, clock=steady)
         else:
             self.lockstep = None
@@ -247,7 +248,8 @@ class MujocoSim(Node):
         ls = self.lockstep
         if ls.state == WAITING:
             if ls.ready(self.count_publishers(PRESSURE_COMMAND),
-                        self.count_subscribers(JOINT_STATES), time.monotonic()):
+                        self.count_subscribers(JOINT_STATES), time.monotonic(),
+                        self.count_subscribers(PRESSURE_COMMAND)):
                 self.get_logger().info('lockstep: graph ready, publishing t = 0')
                 self._publish_state()
                 self._after_lockstep_publish()

@@ -16,6 +16,14 @@ def test_waits_for_the_graph_then_runs():
     assert ls.state == RUNNING and ls.state_time_ns == 0
 
 
+def test_waits_for_the_recorder_on_the_commands_too():
+    """A recorder subscribes to the commands once it has seen their publisher: wait for it."""
+    ls = Lockstep(P, resend_s=1.0, wait_subscribers=2, wait_command_subscribers=2)
+    assert not ls.ready(1, 2, 0.0, command_subscribers=1)    # the simulator's own only
+    assert ls.ready(1, 2, 0.0, command_subscribers=2)
+    assert Lockstep(P, resend_s=1.0).ready(1, 1)               # by default: no wait
+
+
 def test_one_period_per_command_with_the_matching_stamp():
     ls = Lockstep(P, resend_s=1.0)
     ls.published(0, 0.0)
