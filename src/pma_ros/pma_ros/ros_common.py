@@ -338,7 +338,14 @@ def main_for(node_factory, args=None) -> int:
         stop['flag'] = True
 
     try:
-        node = node_factory()
+        try:
+            node = node_factory()
+        except Exception:
+            if not rclpy.ok():
+                # SIGINT/SIGTERM while the node was being built: rclpy's handler shut the
+                # context down under it, and the next rcl call failed. A clean stop.
+                return 0
+            raise
         signal.signal(signal.SIGTERM, _stop)
         signal.signal(signal.SIGINT, _stop)
         executor = make_executor()

@@ -103,3 +103,33 @@ def test_an_array_without_a_known_size_is_checked_per_element():
     with pytest.raises(ValueError, match='needs 2 values, one per muscle in the order pma_1, '
                                          'pma_2, each in'):
         check_param(sized, [1.0])
+
+
+@pytest.mark.parametrize('sig', ['SIGTERM', 'SIGINT'])
+def test_a_stop_while_the_node_is_being_built_is_a_clean_exit(tmp_path, sig):
+    """
+    Fixed bug: a launch stopped while the planner was still in its constructor exited 1.
+
+    rclpy's SIGTERM handler shut the context down under the constructor, whose next timer
+    raised RCLError: a traceback and exit code 1 for a requested stop.
+    """
+    import subprocess
+    import sys
+    script = tmp_path / 'slow_start.py'
+    script.write_text(
+        'import os, signal, time\n'
+        'from pma_ros.ros_common import main_for\n'
+        'import rclpy.node\n'
+        'def factory():\n'
+        '    node = rclpy.node.Node("slow_start")\n'
+        f'    os.kill(os.getpid(), signal.{sig})   # the launch stops it here\n'
+        '    t = time.monotonic()\n'
+        '    while time.monotonic() - t < 0.3:   # still building (planning)\n'
+        '        sum(range(1000))\n'
+        '    node.create_timer(1.0, lambda: None)\n'
+        '    return node\n'
+        'raise SystemExit(main_for(factory))\n')
+    res = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                         timeout=60)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert 'Traceback' not in res.stderr
