@@ -121,11 +121,13 @@ def test_controller_drives_the_bridge(tmp_path):
         return _decoded(raw['truth'][-1:], 'position')[0][1]
 
     def settled():
-        # the arm rests (on its stops)
+        # the arm rests on its stops: away from home too, since the simulator holds it there
+        # until the first command reaches the valves (a loaded machine delays the bridge's)
         if len(raw['truth']) < 200:
             return False
         q = np.array([v for _, v in _decoded(raw['truth'][-100:], 'position')])
-        return np.ptp(q, axis=0).max() < np.radians(0.05)
+        return (np.ptp(q, axis=0).max() < np.radians(0.05)
+                and np.abs(q[-1]).max() > np.radians(5.0))
 
     def track(target, seconds):
         """Publish a 2 s smoothstep from home to target; spin; the arm's final pose."""
